@@ -1,0 +1,50 @@
+"""SteeringSystem FMU: wheel, column, rack, assist and ratio (SPEC D2) around nms_models.steering."""
+import numpy as np
+from fmu_base import ThinSlave
+
+from nms_models import parameters as P
+from nms_models.steering import OUTPUTS as CORE_OUTPUTS, SteeringStepper, steering_system
+
+INPUTS = {
+    "T_hand": "hand torque on the steering wheel [N.m]",
+    "Fy_front": "front axle lateral tyre force [N]",
+    "F_rack_dist": "force applied directly to the rack (positive pushes x negative) [N]",
+}
+OUTPUTS = {
+    "sw_angle": "steering-wheel angle [rad]",
+    "sw_rate": "steering-wheel rate [rad/s]",
+    "delta_front": "front road-wheel angle [rad]",
+    "x_rack": "rack displacement [m]",
+    "T_column": "torque in the steering column T_s [N.m]",
+    "T_assist": "power assist torque [N.m]",
+    "F_rack": "force on the rack from tyres and disturbance [N]",
+}
+PORT_UNITS = {"T_hand": "N.m", "Fy_front": "N", "F_rack_dist": "N", "sw_angle": "rad",
+              "sw_rate": "rad/s", "delta_front": "rad", "x_rack": "m", "T_column": "N.m",
+              "T_assist": "N.m", "F_rack": "N"}
+
+
+class SteeringSystem(ThinSlave):
+    description = "Steering system: wheel inertia, column, rack, power assist, ratio"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.add_parameters(P.STEERING)
+        self.add_inputs(INPUTS)
+        self.add_outputs(OUTPUTS)
+        self.stepper = None
+
+    def exit_initialization_mode(self):
+        params = self.values_of(P.STEERING)
+        if params["J_s"] <= 0 or params["m_r"] <= 0 or params["e"] == 0 or params["i_sw"] == 0:
+            self.fail("SteeringSystem: J_s, m_r must be > 0 and e, i_sw non-zero")
+        self.system = steering_system(**params)
+        self.stepper = None
+
+    def do_step(self, current_time, step_size):
+        if self.stepper is None:
+            self.stepper = SteeringStepper(self.system, step_size)
+        y = self.stepper.step(np.array((self.T_hand, self.Fy_front, self.F_rack_dist)))
+        for name, value in zip(CORE_OUTPUTS, y.tolist()):
+            setattr(self, name, value)
+        return True

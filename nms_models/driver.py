@@ -1,0 +1,223 @@
+"""The new NMS driver (thesis Fig. 13) and its variants, assembled from the blocks.
+
+Signal flow (one place, used by the FMU stepper below and by cosim.reference):
+
+  preview output p (or an imposed angle) --visual lag (SPEC D5)--> theta_d
+  theta_d --inverse internal model--> T_ff, moving reference th_ref / w_ref
+  T_brain = limiter(T_ff + T_corr)                       (SPEC D11)
+  u_act   = T_brain + T_spin + T_gto                     (neural signals)
+  arm block (nms.arm_system): activation, inertia, intrinsic, contact -> T_hand
+  T_spin(t) = -(K_p e_th + K_v e_w)(t - tau_spin),  e = arm - reference
+  T_gto(t)  = -K_gto T_m(t - tau_gto)
+  T_corr(t) = PID(th_sw_exp - th_sw)(t - tau_corr)     (correction torque, 5.1.2)
+
+Variants: "nms" (chapter 5), "original" (Abbink, SPEC D6: fixed reference 0, brain
+command K_brain_original * theta_d, no inverse model, no correction), "preview_only"
+(SPEC D7: intrinsic, spindles, GTO and correction off) and "angle_servo" (SPEC D7
+baseline: T_hand = expected hand torque + PD on the expected wheel angle).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import road as road_module
+from .internal_model import arm_steering_vehicle, full_inverse_model
+from .lti import DelayLine, LinearSystem, RampHoldDiscretisation
+from .nms import arm_system, scaled, torque_limiter
+from .preview import PreviewController
+from .vehicle import BicycleVehicle
+
+VARIANTS = ("nms", "original", "preview_only", "angle_servo")
+VISUAL_DELAYS = ("erlang", "transport", "none")
+DESIRED_SOURCES = ("preview", "input")
+DESIRED_OUTPUTS = ("theta_d", "T_ff", "th_ref", "w_ref", "th_sw_exp", "w_sw_exp", "T_hand_exp")
+
+
+def erlang_then(system: LinearSystem | None, n_stages: int, tau: float, K_brain: float):
+    """Visual lag of n equal first-order stages (mean delay tau) in series with the inverse
+    internal model; input p, outputs DESIRED_OUTPUTS. Without a model (original variant)
+    T_ff = K_brain theta_d and the reference stays at 0."""
+    ne = n_stages
+    ni = system.n_states if system is not None else 0
+    n = ne + ni
+    A = np.zeros((n, n)); B = np.zeros((n, 1))
+    C = np.zeros((7, n)); D = np.zeros((7, 1))
+    theta_x = np.zeros(n); theta_u = 0.0
+    if ne:
+        k = ne / tau
+        for i in range(ne):
+            A[i, i] = -k
+            if i:
+                A[i, i - 1] = k
+        B[0, 0] = k
+        theta_x[ne - 1] = 1.0
+    else:
+        theta_u = 1.0
+    C[0], D[0, 0] = theta_x, theta_u
+    if system is None:
+        C[1], D[1, 0] = K_brain * theta_x, K_brain * theta_u
+        C[4], D[4, 0] = theta_x, theta_u
+    else:
+        A[ne:, ne:] = system.A
+        A[ne:, :] += np.outer(system.B[:, 0], theta_x)
+        B[ne:, 0] += system.B[:, 0] * theta_u
+        C[1:, ne:] = system.C
+        C[1:, :] += np.outer(system.D[:, 0], theta_x)
+        D[1:, 0] += system.D[:, 0] * theta_u
+    return LinearSystem(A, B, C, D)
+
+
+class NMSDriver:
+    """Configured driver: its linear blocks, gains and preview controller."""
+
+    def __init__(self, p: dict, internal: dict, variant="nms", visual_delay="erlang",
+                 desired_source="preview", road=None):
+        for name, value, allowed in (("variant", variant, VARIANTS),
+                                     ("visual_delay", visual_delay, VISUAL_DELAYS),
+                                     ("desired_source", desired_source, DESIRED_SOURCES)):
+            if value not in allowed:
+                raise ValueError(f"{name} must be one of {', '.join(allowed)}; got {value!r}")
+        self.p, self.variant, self.visual_delay = p, variant, visual_delay
+        self.desired_source = desired_source
+        reflexive = variant in ("nms", "original")
+        self.K_int = scaled(p["K_int_relax"], p["K_int_tensed"], p["u_cc"]) if reflexive else 0.0
+        self.B_int = scaled(p["B_int_relax"], p["B_int_tensed"], p["u_cc"]) if reflexive else 0.0
+        self.K_p = scaled(p["K_p_relax"], p["K_p_tensed"], p["u_spin"]) if reflexive else 0.0
+        self.K_v = scaled(p["K_v_relax"], p["K_v_tensed"], p["u_spin"]) if reflexive else 0.0
+        self.K_gto = p["K_gto"] if reflexive else 0.0
+        self.correction = variant == "nms"
+        # T_cocontraction of eq. (25) for e = 1 (the cost applies the time factor e)
+        self.T_cocontraction = scaled(p["K_int_relax"], p["K_int_tensed"], p["u_cc"]) / 1.8
+        arm_params = {k: p[k] for k in ("J_arm", "K_cont", "B_cont", "f_act", "beta_act")}
+        self.plant_model = arm_steering_vehicle(**arm_params, **internal)
+        im = None if variant == "original" else full_inverse_model(self.plant_model, p["f_butterworth"])
+        n_stages = int(round(p["n_visual_stages"])) if visual_delay == "erlang" else 0
+        self.desired_path = erlang_then(im, n_stages, p["tau_visual"], p["K_brain_original"])
+        self.arm = arm_system(**arm_params, K_int=self.K_int, B_int=self.B_int)
+        self.preview = None
+        if desired_source == "preview":
+            if road is None:
+                raise ValueError("a preview driver needs a road")
+            veh = BicycleVehicle(tyre_model="linear", **internal)
+            self.preview = PreviewController(veh, internal["i_sw"], p["T_prev"], p["P_y"],
+                                             p["P_psi"], road)
+
+    # -- algebraic pieces shared by the stepper and the monolithic reference ------------
+    def spindle_torque(self, e_th_delayed, e_w_delayed):
+        return -(self.K_p * e_th_delayed + self.K_v * e_w_delayed)
+
+    def gto_torque(self, T_m_delayed):
+        return -self.K_gto * T_m_delayed
+
+    def correction_torque(self, e_delayed, e_rate_delayed, e_integral):
+        if not self.correction:
+            return 0.0
+        p = self.p
+        return p["P_corr"] * e_delayed + p["I_corr"] * e_integral + p["D_corr"] * e_rate_delayed
+
+    def brain_command(self, T_ff, T_corr):
+        return torque_limiter(T_ff + T_corr, self.p["T_limit"])
+
+    def servo_torque(self, T_hand_exp, th_sw_exp, w_sw_exp, th_sw, w_sw):
+        p = self.p
+        return T_hand_exp + p["K_servo"] * (th_sw_exp - th_sw) + p["B_servo"] * (w_sw_exp - w_sw)
+
+
+def make_road(spec, p):
+    return road_module.make_road(spec, p["vehicle_width"], p["road_x_start"])[0]
+
+
+class DriverStepper:
+    """Advances an NMSDriver over fixed macro steps h (the FMU's do_step).
+
+    Inputs arrive sampled at t_k. Held inputs are extrapolated linearly from the last
+    two samples inside the step, delayed signals are interpolated from their history,
+    and every linear block is advanced exactly (lti.RampHoldDiscretisation): SPEC H1.
+    """
+
+    OUTPUTS = ("T_hand", "sw_angle_desired", "T_brain", "T_muscle", "T_intrinsic", "T_reflex",
+               "T_correction", "T_cocontraction", "arm_angle", "preview_angle", "T_feedforward",
+               "limiter_clip_count")
+
+    def __init__(self, driver: NMSDriver, h: float):
+        self.d, self.h = driver, h
+        p = driver.p
+        self.desired = RampHoldDiscretisation(driver.desired_path, h)
+        self.arm = RampHoldDiscretisation(driver.arm, h)
+        self.zd = np.zeros(driver.desired_path.n_states)
+        self.xa = np.zeros(4)
+        self.yd = driver.desired_path.C @ self.zd          # desired-path outputs at t_k
+        self.visual = DelayLine(p["tau_visual"], h) if driver.visual_delay == "transport" else None
+        self.spin_th = DelayLine(p["tau_spin"], h)
+        self.spin_w = DelayLine(p["tau_spin"], h)
+        self.gto = DelayLine(p["tau_gto"], h)
+        self.corr_e = DelayLine(p["tau_corr"], h)
+        self.corr_rate = DelayLine(p["tau_corr"], h)
+        self.e_integral = 0.0
+        self.T_brain = 0.0
+        self.T_corr = 0.0
+        self.prev_p = None
+        self.prev_sw = None
+        self.clip_count = 0
+        self.out = dict.fromkeys(self.OUTPUTS, 0.0)
+        self.out["T_cocontraction"] = driver.T_cocontraction
+
+    def step(self, t, sw, sw_rate, X, Y, psi, vy, r, command):
+        d, h = self.d, self.h
+        # 1. the desired angle source, sampled at t_k
+        p_k = d.preview.desired_sw_angle(X, Y, psi, vy, r, sw) if d.preview else command
+        if self.visual is not None:
+            self.visual.push(t, p_k)
+            p0 = self.visual.delayed(t)
+            dp = (self.visual.delayed(t + h) - p0) / h
+        else:
+            p0 = p_k
+            dp = 0.0 if self.prev_p is None else (p_k - self.prev_p) / h
+        self.prev_p = p_k
+        # 2. visual lag + inverse internal model, exact over the step
+        yd0 = self.yd
+        self.zd = zd = self.desired.step(self.zd, (p0,), (dp,))
+        self.yd = yd1 = d.desired_path.C @ zd + d.desired_path.D[:, 0] * (p0 + dp * h)
+        # 3. held plant measurements, extrapolated
+        if self.prev_sw is None:
+            dsw = dsw_rate = 0.0
+        else:
+            dsw, dsw_rate = (sw - self.prev_sw[0]) / h, (sw_rate - self.prev_sw[1]) / h
+        self.prev_sw = (sw, sw_rate)
+        sw1, sw_rate1 = sw + dsw * h, sw_rate + dsw_rate * h
+        out = self.out
+        out["sw_angle_desired"], out["T_feedforward"], out["preview_angle"] = yd1[0], yd1[1], p_k
+        if d.variant == "angle_servo":
+            out["T_hand"] = out["T_muscle"] = d.servo_torque(yd1[6], yd1[4], yd1[5], sw1, sw_rate1)
+            return out
+        # 4. neural histories at t_k
+        xa = self.xa
+        self.spin_th.push(t, xa[2] - yd0[2])
+        self.spin_w.push(t, xa[3] - yd0[3])
+        self.gto.push(t, xa[0])
+        self.corr_e.push(t, yd0[4] - sw)
+        self.corr_rate.push(t, yd0[5] - sw_rate)
+        t1 = t + h
+        spin0 = d.spindle_torque(self.spin_th.delayed(t), self.spin_w.delayed(t)) + \
+            d.gto_torque(self.gto.delayed(t))
+        spin1 = d.spindle_torque(self.spin_th.delayed(t1), self.spin_w.delayed(t1)) + \
+            d.gto_torque(self.gto.delayed(t1))
+        # 5. correction torque and limited brain command at t_{k+1}
+        e0, e1 = self.corr_e.delayed(t), self.corr_e.delayed(t1)
+        self.e_integral += 0.5 * h * (e0 + e1)
+        T_corr1 = d.correction_torque(e1, self.corr_rate.delayed(t1), self.e_integral)
+        T_ff1 = yd1[1]
+        T_brain1 = d.brain_command(T_ff1, T_corr1)
+        if T_brain1 != T_ff1 + T_corr1:
+            self.clip_count += 1
+        # 6. arm block, exact over the step with all inputs linear in time
+        u0 = (self.T_brain + spin0, sw, sw_rate, yd0[2], yd0[3])
+        du = ((T_brain1 + spin1 - u0[0]) / h, dsw, dsw_rate, (yd1[2] - yd0[2]) / h,
+              (yd1[3] - yd0[3]) / h)
+        self.xa = xa = self.arm.step(xa, u0, du)
+        self.T_brain = T_brain1
+        ya = d.arm.C @ xa + d.arm.D @ (T_brain1 + spin1, sw1, sw_rate1, yd1[2], yd1[3])
+        out["T_hand"], out["T_intrinsic"], out["T_muscle"], out["arm_angle"] = ya[0], ya[1], ya[2], ya[3]
+        out["T_brain"], out["T_reflex"], out["T_correction"] = T_brain1, spin1, T_corr1
+        out["limiter_clip_count"] = self.clip_count
+        return out

@@ -1,0 +1,44 @@
+"""Single-point preview controller (thesis chapter 3, Fig. 5-9, section 6.1).
+
+The future pose T_prev ahead is predicted with the driver's own linear bicycle model
+(eq. 12) holding the road-wheel angle constant (Fig. 7), integrated exactly in the
+vehicle frame (small heading change within the preview, eq. 14 linearised there).
+The desired steering-wheel angle is P_y * lateral error + P_psi * yaw error.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+
+class PreviewController:
+    def __init__(self, vehicle_model, i_sw, T_prev, P_y, P_psi, road):
+        A2, B2, _ = vehicle_model.lateral_matrices()
+        vx = vehicle_model.vx
+        # z = [vy, r, dpsi, y_local, delta]: dpsi' = r, y_local' = vx dpsi + vy, delta' = 0
+        M = np.zeros((5, 5))
+        M[:2, :2] = A2
+        M[:2, 4] = B2
+        M[2, 1] = 1.0
+        M[3, 0], M[3, 2] = 1.0, vx
+        E = expm(M * T_prev)
+        self._psi_row = (E[2, 0], E[2, 1], E[2, 4])
+        self._y_row = (E[3, 0], E[3, 1], E[3, 4])
+        self._x_ahead = vx * T_prev
+        self.i_sw, self.P_y, self.P_psi, self.road = i_sw, P_y, P_psi, road
+
+    def predicted_pose(self, X, Y, psi, vy, r, sw_angle):
+        delta = sw_angle / self.i_sw             # the driver's estimate of the road-wheel angle
+        pr, yr = self._psi_row, self._y_row
+        dpsi = pr[0] * vy + pr[1] * r + pr[2] * delta
+        yl = yr[0] * vy + yr[1] * r + yr[2] * delta
+        xl = self._x_ahead
+        c, s = math.cos(psi), math.sin(psi)
+        return X + xl * c - yl * s, Y + xl * s + yl * c, psi + dpsi
+
+    def desired_sw_angle(self, X, Y, psi, vy, r, sw_angle):
+        px, py, ppsi = self.predicted_pose(X, Y, psi, vy, r, sw_angle)
+        e_lat, e_psi = self.road.errors(px, py, ppsi)
+        return self.P_y * e_lat + self.P_psi * e_psi

@@ -1,0 +1,126 @@
+"""Road centre lines: ISO 3888-1 double lane change (SPEC D10), straight road, user CSV.
+
+A road is a dense polyline (X, Y) with heading; ``Road.errors`` gives the signed
+lateral offset of the road from a point and the road heading there (thesis Fig. 8).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .lti import smooth_transition
+
+SPACING = 0.1   # m between centre-line points
+
+
+class Road:
+    def __init__(self, x, y):
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        if x.ndim != 1 or x.shape != y.shape or len(x) < 2:
+            raise ValueError("a road needs at least two (x, y) centre-line points")
+        seg = np.hypot(np.diff(x), np.diff(y))
+        if np.any(seg <= 0):
+            raise ValueError("road centre-line points must be distinct and in driving order")
+        self.x, self.y = x.tolist(), y.tolist()
+        seg_heading = np.unwrap(np.arctan2(np.diff(y), np.diff(x)))
+        # heading at the vertices (mean of the adjacent segments): continuous along the road
+        self.heading = np.concatenate([[seg_heading[0]], 0.5 * (seg_heading[1:] + seg_heading[:-1]),
+                                       [seg_heading[-1]]]).tolist()
+        self.s = np.concatenate([[0.0], np.cumsum(seg)])
+        self._hint = 0
+
+    def y_at(self, X):
+        """Centre-line Y at global X (roads that are functions of X, for costs and plots)."""
+        return np.interp(X, self.x, self.y)
+
+    def errors(self, px, py, ppsi):
+        """(lateral error, yaw error) of the road relative to point (px, py) with heading ppsi.
+
+        Lateral error > 0 when the road lies to the left of the point; yaw error is the
+        road heading at the projection (interpolated between vertex headings) minus ppsi.
+        Local search around the previous segment: roads are traversed progressively.
+        """
+        xs, ys = self.x, self.y
+        n = len(xs) - 1
+        i = self._hint
+        best = (px - xs[i]) ** 2 + (py - ys[i]) ** 2
+        while i + 1 <= n:
+            d = (px - xs[i + 1]) ** 2 + (py - ys[i + 1]) ** 2
+            if d > best:
+                break
+            best, i = d, i + 1
+        while i > 0:
+            d = (px - xs[i - 1]) ** 2 + (py - ys[i - 1]) ** 2
+            if d > best:
+                break
+            best, i = d, i - 1
+        self._hint = i
+        # segment [j, j+1] whose span contains the projection
+        j = min(i, n - 1)
+        if j > 0:
+            dx, dy = xs[j] - xs[j - 1], ys[j] - ys[j - 1]
+            if (px - xs[j]) * dx + (py - ys[j]) * dy < 0.0:
+                j -= 1
+        dx, dy = xs[j + 1] - xs[j], ys[j + 1] - ys[j]
+        L2 = dx * dx + dy * dy
+        t = ((px - xs[j]) * dx + (py - ys[j]) * dy) / L2
+        cross = (dx * (py - ys[j]) - dy * (px - xs[j])) / math.sqrt(L2)   # > 0: point left of road
+        hv = self.heading
+        h = hv[j] + (hv[j + 1] - hv[j]) * min(max(t, 0.0), 1.0)
+        return -cross, h - ppsi
+
+
+def iso3888_1(vehicle_width=1.85, x_start=20.0, lead_out=15.0, spacing=SPACING):
+    """ISO 3888-1 centre line (SPEC D10): sections 15 / 30 / 25 / 25 / 15 m plus an exit.
+
+    The side-lane centre is offset by 3.5 + 0.05 w; both transitions are C3 (lti.smooth_transition).
+    Returns (Road, cones) where cones lists (x_from, x_to, y_centre, width) per lane.
+    """
+    w = vehicle_width
+    offset = 3.5 + 0.05 * w
+    s1, s2, s3, s4, s5 = 15.0, 30.0, 25.0, 25.0, 15.0
+    x0 = x_start
+    x_end = x0 + s1 + s2 + s3 + s4 + s5 + lead_out
+    x = np.arange(0.0, x_end + spacing / 2, spacing)
+    up = np.array([smooth_transition((xi - (x0 + s1)) / s2) for xi in x])
+    down = np.array([smooth_transition((xi - (x0 + s1 + s2 + s3)) / s4) for xi in x])
+    y = offset * (up - down)
+    cones = [(x0, x0 + s1, 0.0, 1.1 * w + 0.25),
+             (x0 + s1 + s2, x0 + s1 + s2 + s3, offset, 1.2 * w + 0.25),
+             (x0 + s1 + s2 + s3 + s4, x0 + s1 + s2 + s3 + s4 + s5, 0.0, 1.3 * w + 0.25)]
+    return Road(x, y), cones
+
+
+def straight(length=2000.0, spacing=1.0):
+    x = np.arange(0.0, length + spacing / 2, spacing)
+    return Road(x, np.zeros_like(x)), []
+
+
+def from_csv(path):
+    """User road: CSV with header x,y (m), resampled to SPACING along arc length (cubic)."""
+    from scipy.interpolate import CubicSpline
+    data = np.genfromtxt(path, delimiter=",", names=True)
+    if data.dtype.names is None or not {"x", "y"} <= set(data.dtype.names):
+        raise ValueError(f"{path}: road CSV needs a header with columns 'x' and 'y'")
+    x, y = np.atleast_1d(data["x"]), np.atleast_1d(data["y"])
+    if len(x) < 2 or not np.all(np.isfinite(x)) or not np.all(np.isfinite(y)):
+        raise ValueError(f"{path}: road CSV needs at least two finite (x, y) rows")
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    if np.any(np.diff(s) <= 0):
+        raise ValueError(f"{path}: road points must be distinct and in driving order")
+    if len(x) < 4:
+        sx = np.arange(0.0, s[-1], SPACING)
+        return Road(np.interp(sx, s, x), np.interp(sx, s, y)), []
+    cs_x, cs_y = CubicSpline(s, x), CubicSpline(s, y)
+    sx = np.arange(0.0, s[-1] + SPACING / 2, SPACING)
+    return Road(cs_x(sx), cs_y(sx)), []
+
+
+def make_road(spec: str, vehicle_width=1.85, x_start=20.0):
+    """'iso3888_1', 'straight' or a CSV path."""
+    if spec == "iso3888_1":
+        return iso3888_1(vehicle_width, x_start)
+    if spec == "straight":
+        return straight()
+    return from_csv(spec)

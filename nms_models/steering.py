@@ -1,0 +1,70 @@
+"""Steering system: wheel, column, rack, power assist and ratio (eq. 16-20 made consistent, SPEC D2).
+
+    J_s th''  = T_hand - T_s - b_sw th'                                   (16)
+    T_s       = k_s (th - r_swr x) + b_s (th' - r_swr x')                 (17)
+    m_r x''   = r_swr (T_s + T_assist) - b_r x' - F_r,  T_assist = K_assist T_s   (18)
+    F_r       = Fy_front / e + F_rack_dist                                (19)
+    delta     = r_swr x / i_sw                                            (20)
+
+States [th, th', x, x']; inputs [T_hand, Fy_front, F_rack_dist]; outputs
+[sw_angle, sw_rate, delta_front, x_rack, T_column, T_assist, F_rack].
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .lti import LinearSystem
+
+OUTPUTS = ("sw_angle", "sw_rate", "delta_front", "x_rack", "T_column", "T_assist", "F_rack")
+
+
+def steering_system(J_s, b_sw, k_s, b_s, m_r, b_r, r_swr, i_sw, e, K_assist, **_ignored) -> LinearSystem:
+    r = r_swr
+    g = r * (1.0 + K_assist) / m_r          # rack acceleration per unit column torque
+    A = np.array([
+        [0.0, 1.0, 0.0, 0.0],
+        [-k_s / J_s, -(b_s + b_sw) / J_s, k_s * r / J_s, b_s * r / J_s],
+        [0.0, 0.0, 0.0, 1.0],
+        [g * k_s, g * b_s, -g * k_s * r, -(g * b_s * r + b_r / m_r)],
+    ])
+    B = np.array([
+        [0.0, 0.0, 0.0],
+        [1.0 / J_s, 0.0, 0.0],
+        [0.0, 0.0, 0.0],
+        [0.0, -1.0 / (e * m_r), -1.0 / m_r],
+    ])
+    Ts_row = np.array([k_s, b_s, -k_s * r, -b_s * r])
+    C = np.array([
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, r / i_sw, 0.0],
+        [0.0, 0.0, 1.0, 0.0],
+        Ts_row,
+        K_assist * Ts_row,
+        [0.0, 0.0, 0.0, 0.0],
+    ])
+    D = np.zeros((7, 3))
+    D[6, 1] = 1.0 / e
+    D[6, 2] = 1.0
+    return LinearSystem(A, B, C, D)
+
+
+class SteeringStepper:
+    """Exact macro step of the steering system for inputs extrapolated linearly from
+    their last two samples (SPEC H1); outputs at the step's end."""
+
+    def __init__(self, system: LinearSystem, h: float):
+        from .lti import RampHoldDiscretisation
+        self.sys, self.h = system, h
+        self.disc = RampHoldDiscretisation(system, h)
+        self.x = np.zeros(4)
+        self.prev_u = None
+        self.y = system.C @ self.x
+
+    def step(self, u):
+        h = self.h
+        du = np.zeros(3) if self.prev_u is None else (u - self.prev_u) / h
+        self.prev_u = u
+        self.x = self.disc.step(self.x, u, du)
+        self.y = self.sys.C @ self.x + self.sys.D @ (u + du * h)
+        return self.y

@@ -1,0 +1,113 @@
+"""2-DOF bicycle vehicle (thesis eq. 1-14, Table 2, SPEC D1) with global pose.
+
+States x = [vy, yaw_rate, X, Y, psi]; inputs delta (road-wheel angle, rad) and
+F_dist_front (lateral force on the body at the front axle, N; the "body" path of SPEC D4).
+ISO 8855 axes: x forward, y left, z up; positive delta turns left.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .tyres import linear_lateral_force, pacejka_lateral_force
+
+
+class BicycleVehicle:
+    def __init__(self, vx, m, Iz, a, b, C_f, C_r, tyre_model="linear",
+                 pac_B=9.0, pac_C=2.4, pac_D=8500.0, pac_E=1.0, **_ignored):
+        if tyre_model not in ("linear", "pacejka"):
+            raise ValueError(f"tyre_model must be 'linear' or 'pacejka', not {tyre_model!r}")
+        self.vx, self.m, self.Iz, self.a, self.b = vx, m, Iz, a, b
+        self.C_f, self.C_r = C_f, C_r
+        self.pacejka = tyre_model == "pacejka"
+        self.pac = (pac_B, pac_C, pac_D, pac_E)
+
+    # -- tyres -------------------------------------------------------------------------
+    def slip_angles(self, vy, r, delta):
+        """Eq. (5), (6): linearised axle slip angles."""
+        return delta - (vy + self.a * r) / self.vx, -(vy - self.b * r) / self.vx
+
+    def axle_forces(self, alpha_f, alpha_r):
+        if self.pacejka:
+            return pacejka_lateral_force(alpha_f, *self.pac), pacejka_lateral_force(alpha_r, *self.pac)
+        return linear_lateral_force(alpha_f, self.C_f), linear_lateral_force(alpha_r, self.C_r)
+
+    # -- dynamics ----------------------------------------------------------------------
+    def derivatives(self, x, delta, F_dist_front):
+        """Eq. (7), (8) with the body disturbance at the front axle, plus global kinematics (14)."""
+        vy, r, _, _, psi = x
+        alpha_f, alpha_r = self.slip_angles(vy, r, delta)
+        Fyf, Fyr = self.axle_forces(alpha_f, alpha_r)
+        Fy_body_front = Fyf + F_dist_front
+        ay = (Fy_body_front + Fyr) / self.m                 # eq. (7b), ay = vy' + vx r (8)
+        c, s = math.cos(psi), math.sin(psi)
+        return (ay - self.vx * r,
+                (self.a * Fy_body_front - self.b * Fyr) / self.Iz,   # eq. (7a)
+                self.vx * c - vy * s,
+                self.vx * s + vy * c,
+                r)
+
+    def outputs(self, x, delta, F_dist_front):
+        """(Fy_front tyre force, alpha_front, ay)."""
+        vy, r = x[0], x[1]
+        alpha_f, alpha_r = self.slip_angles(vy, r, delta)
+        Fyf, Fyr = self.axle_forces(alpha_f, alpha_r)
+        return Fyf, alpha_f, (Fyf + F_dist_front + Fyr) / self.m
+
+    def step_rk4(self, x, delta0, ddelta_dt, F0, dF_dt, h, n_sub):
+        """Advance over h with inputs linear in time inside the step (SPEC H1), RK4 sub-steps."""
+        dt = h / n_sub
+        f = self.derivatives
+        t = 0.0
+        for _ in range(n_sub):
+            d1, F1 = delta0 + ddelta_dt * t, F0 + dF_dt * t
+            d2, F2 = d1 + ddelta_dt * 0.5 * dt, F1 + dF_dt * 0.5 * dt
+            d3, F3 = d1 + ddelta_dt * dt, F1 + dF_dt * dt
+            k1 = f(x, d1, F1)
+            k2 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k1)], d2, F2)
+            k3 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k2)], d2, F2)
+            k4 = f([xi + dt * ki for xi, ki in zip(x, k3)], d3, F3)
+            x = [xi + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d)
+                 for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
+            t += dt
+        return x
+
+    # -- linear model (eq. 12) -----------------------------------------------------------
+    def lateral_matrices(self):
+        """Eq. (12) with SPEC D1's 1/I: x = [vy, r], u = delta; plus the front slip row."""
+        vx, m, Iz, a, b, Cf, Cr = self.vx, self.m, self.Iz, self.a, self.b, self.C_f, self.C_r
+        A = np.array([[-(Cf + Cr) / (m * vx), (-a * Cf + b * Cr) / (m * vx) - vx],
+                      [(-a * Cf + b * Cr) / (Iz * vx), -(a * a * Cf + b * b * Cr) / (Iz * vx)]])
+        B = np.array([Cf / m, a * Cf / Iz])
+        alpha_f_row = np.array([-1.0 / vx, -a / vx])      # alpha_f = delta + row @ [vy, r]
+        return A, B, alpha_f_row
+
+    def steady_state_yaw_rate_gain(self):
+        """r / delta in a steady turn: vx / (L + K vx^2), K = m (b C_r - a C_f) / (L C_f C_r)."""
+        L = self.a + self.b
+        K = self.m * (self.b * self.C_r - self.a * self.C_f) / (L * self.C_f * self.C_r)
+        return self.vx / (L + K * self.vx ** 2)
+
+
+class VehicleStepper:
+    """Macro step of the bicycle: inputs extrapolated linearly from their last two samples
+    (SPEC H1), RK4 sub-steps of at most max_substep."""
+
+    def __init__(self, model: BicycleVehicle, h: float, max_substep: float = 1e-3):
+        self.model, self.h = model, h
+        self.n_sub = max(1, int(np.ceil(h / max_substep - 1e-9)))
+        self.x = [0.0] * 5
+        self.prev = None
+        self.y = model.outputs(self.x, 0.0, 0.0)
+
+    def step(self, delta, F_dist):
+        h = self.h
+        if self.prev is None:
+            dd = dF = 0.0
+        else:
+            dd, dF = (delta - self.prev[0]) / h, (F_dist - self.prev[1]) / h
+        self.prev = (delta, F_dist)
+        self.x = self.model.step_rk4(self.x, delta, dd, F_dist, dF, h, self.n_sub)
+        self.y = self.model.outputs(self.x, delta + dd * h, F_dist + dF * h)
+        return self.y
