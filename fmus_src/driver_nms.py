@@ -47,6 +47,9 @@ class DriverNMS(ThinSlave):
         self.add_choice("visual_delay", "erlang", "visual delay model: " + " | ".join(VISUAL_DELAYS))
         self.add_choice("desired_source", "preview", "desired angle from: " + " | ".join(DESIRED_SOURCES))
         self.add_choice("road", "iso3888_1", "road: iso3888_1 | straight | path of an x,y CSV")
+        self.add_switch("enable_intrinsic", True, "intrinsic stiffness and damping active (5.2.3)")
+        self.add_switch("enable_reflexes", True, "spindle and GTO reflexes active (5.2.3)")
+        self.add_switch("enable_correction", True, "correction torque PID active (5.1.2)")
         self.add_inputs(INPUTS)
         self.add_outputs(OUTPUTS)
         self.stepper = None
@@ -57,7 +60,8 @@ class DriverNMS(ThinSlave):
         try:
             road = make_road(self.road, params) if self.desired_source == "preview" else None
             self.driver = NMSDriver(params, internal, self.variant, self.visual_delay,
-                                    self.desired_source, road)
+                                    self.desired_source, road, self.enable_intrinsic,
+                                    self.enable_reflexes, self.enable_correction)
         except (ValueError, OSError) as err:
             self.fail(f"DriverNMS: {err}")
         self.stepper = None

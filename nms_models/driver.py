@@ -71,7 +71,7 @@ class NMSDriver:
     """Configured driver: its linear blocks, gains and preview controller."""
 
     def __init__(self, p: dict, internal: dict, variant="nms", visual_delay="erlang",
-                 desired_source="preview", road=None):
+                 desired_source="preview", road=None, intrinsic=True, reflexes=True, correction=True):
         for name, value, allowed in (("variant", variant, VARIANTS),
                                      ("visual_delay", visual_delay, VISUAL_DELAYS),
                                      ("desired_source", desired_source, DESIRED_SOURCES)):
@@ -79,13 +79,15 @@ class NMSDriver:
                 raise ValueError(f"{name} must be one of {', '.join(allowed)}; got {value!r}")
         self.p, self.variant, self.visual_delay = p, variant, visual_delay
         self.desired_source = desired_source
-        reflexive = variant in ("nms", "original")
-        self.K_int = scaled(p["K_int_relax"], p["K_int_tensed"], p["u_cc"]) if reflexive else 0.0
-        self.B_int = scaled(p["B_int_relax"], p["B_int_tensed"], p["u_cc"]) if reflexive else 0.0
-        self.K_p = scaled(p["K_p_relax"], p["K_p_tensed"], p["u_spin"]) if reflexive else 0.0
-        self.K_v = scaled(p["K_v_relax"], p["K_v_tensed"], p["u_spin"]) if reflexive else 0.0
-        self.K_gto = p["K_gto"] if reflexive else 0.0
-        self.correction = variant == "nms"
+        # switches of the 5.2.3 tests; preview_only and angle_servo have no arm feedback at all
+        feedback = variant in ("nms", "original")
+        intrinsic, reflexes = intrinsic and feedback, reflexes and feedback
+        self.K_int = scaled(p["K_int_relax"], p["K_int_tensed"], p["u_cc"]) if intrinsic else 0.0
+        self.B_int = scaled(p["B_int_relax"], p["B_int_tensed"], p["u_cc"]) if intrinsic else 0.0
+        self.K_p = scaled(p["K_p_relax"], p["K_p_tensed"], p["u_spin"]) if reflexes else 0.0
+        self.K_v = scaled(p["K_v_relax"], p["K_v_tensed"], p["u_spin"]) if reflexes else 0.0
+        self.K_gto = p["K_gto"] if reflexes else 0.0
+        self.correction = correction and variant == "nms"
         # T_cocontraction of eq. (25) for e = 1 (the cost applies the time factor e)
         self.T_cocontraction = scaled(p["K_int_relax"], p["K_int_tensed"], p["u_cc"]) / 1.8
         arm_params = {k: p[k] for k in ("J_arm", "K_cont", "B_cont", "f_act", "beta_act")}

@@ -1,0 +1,61 @@
+"""cosim command line: build | list | run.  Exit 0 only for status ok; bad input: one line on stderr."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .errors import UserError
+
+STATUS_EXIT = {"ok": 0, "uncontrollable": 3, "failed": 4}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="cosim", description="NMS driver co-simulation")
+    sub = parser.add_subparsers(dest="command", required=True)
+    b = sub.add_parser("build", help="build the three FMUs")
+    b.add_argument("--out", default=None, help="FMU directory (default build/fmus)")
+    sub.add_parser("list", help="list the scenarios")
+    r = sub.add_parser("run", help="run one scenario")
+    r.add_argument("scenario", help="scenario name (cosim list) or TOML file")
+    r.add_argument("--out", default=None, help="output directory (default results/SCENARIO)")
+    r.add_argument("--step", type=float, default=None, help="macro step [s]")
+    r.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE")
+    r.add_argument("--vehicle", default=None, help="TOML mapping of your own vehicle FMU")
+    r.add_argument("--fmus", default=None, help="directory of the built FMUs (default build/fmus)")
+    r.add_argument("--output-interval", type=float, default=None, help="recording interval [s]")
+    r.add_argument("--no-plots", action="store_true")
+    args = parser.parse_args(argv)
+    try:
+        return _dispatch(args)
+    except UserError as err:
+        print(f"cosim: error: {err}", file=sys.stderr)
+        return 2
+
+
+def _dispatch(args) -> int:
+    if args.command == "build":
+        sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+        import build_fmus
+        for fmu in build_fmus.build(Path(args.out) if args.out else build_fmus.DEFAULT_OUT):
+            print(fmu)
+        return 0
+    from . import scenario as scenarios
+    if args.command == "list":
+        for name, thesis, description in scenarios.list_scenarios():
+            print(f"{name:28s} {thesis:14s} {description}")
+        return 0
+    from . import runner
+    sc = scenarios.load(args.scenario)
+    scenarios.apply_overrides(sc, args.set)
+    out = Path(args.out) if args.out else Path("results") / sc.name
+    fmu_dir = Path(args.fmus) if args.fmus else runner.DEFAULT_FMU_DIR
+    summary = runner.run(sc, out, step=args.step, fmu_dir=fmu_dir, vehicle_file=args.vehicle,
+                         plots=not args.no_plots, output_interval=args.output_interval)
+    print(json.dumps({"scenario": summary["scenario"], "status": summary["status"],
+                      "out": str(out), **summary["metrics"]}, indent=1))
+    if summary["status"] != "ok":
+        print(f"cosim: {summary['status']}: {summary.get('message', '')} (partial results in {out})",
+              file=sys.stderr)
+    return STATUS_EXIT.get(summary["status"], 4)

@@ -1,0 +1,156 @@
+"""The fixed-step co-simulation (Jacobi): exchange at t_k, apply manipulators, observe, step all.
+
+Each FMU receives its inputs sampled at t_k and extrapolates them inside the step itself
+(SPEC H1). The loop below is the hot path: buffers and links are prepared once, the
+loop only copies floats and calls the FMI functions.
+"""
+from __future__ import annotations
+
+import time as wallclock
+from dataclasses import dataclass
+
+from fmpy.fmi2 import fmi2Real
+
+from .errors import RunDiverged, UserError
+from .slave import Slave
+from .system import SystemStructure
+
+
+@dataclass
+class RunResult:
+    status: str            # ok | uncontrollable | failed
+    message: str
+    t_end: float
+    wall_seconds: float
+    steps: int
+
+
+class Execution:
+    def __init__(self, system: SystemStructure, step: float, duration: float,
+                 manipulators=(), output_interval: float | None = None, where: str = "scenario"):
+        self.system, self.h, self.duration = system, step, duration
+        self.manipulators = list(manipulators)
+        self.every = max(1, int(round((output_interval or step) / step)))
+        self.where = where
+        self.slaves = {name: Slave(name, inst.fmu, inst.where) for name, inst in system.instances.items()}
+        self._check_ports()
+
+    # -- set-up -----------------------------------------------------------------------
+    def _check_ports(self):
+        """Every connected or manipulated port must exist with the right causality."""
+        for c in self.system.connections:
+            self._resolve(*c.source, ("output",))
+            self._resolve(*c.target, ("input",))
+        for m in self.manipulators:
+            self._resolve(m.instance, m.port, ("input",))
+
+    def _resolve(self, inst_name, canonical, causality):
+        inst = self.system.instances[inst_name]
+        port = inst.port(canonical)
+        field = f"{inst_name}.{canonical}" if port.variable == canonical else \
+            f"{inst_name}.ports.{canonical}"
+        self.slaves[inst_name].variable(port.variable, causality, inst.where, field)
+        return port
+
+    def recorded_columns(self):
+        """(column names, per slave: fmu output names, factors, offsets) for the recorder."""
+        columns, plan = [], {}
+        for name, inst in self.system.instances.items():
+            canonical_of = {p.variable: (canon, p) for canon, p in inst.ports.items()}
+            outs = self.slaves[name].outputs()
+            factors, offsets = [], []
+            for var in outs:
+                canon, p = canonical_of.get(var, (var, None))
+                columns.append(f"{name}.{canon}")
+                factors.append(p.factor if p else 1.0)
+                offsets.append(p.offset if p else 0.0)
+            plan[name] = (outs, factors, offsets)
+        return columns, plan
+
+    def _links(self):
+        """Per target slave: input buffers and (source buffer, index, factor, offset) links."""
+        reads = {}            # slave -> list of fmu output names
+        for c in self.system.connections:
+            port = self.system.instances[c.source[0]].port(c.source[1])
+            names = reads.setdefault(c.source[0], [])
+            if port.variable not in names:
+                names.append(port.variable)
+        read_io = {s: self.slaves[s].real_io(names) for s, names in reads.items()}
+        targets = {}          # slave -> {fmu input: [links]}
+        for c in self.system.connections:
+            sp = self.system.instances[c.source[0]].port(c.source[1])
+            tp = self.system.instances[c.target[0]].port(c.target[1])
+            idx = reads[c.source[0]].index(sp.variable)
+            link = (read_io[c.source[0]][1], idx, tp.factor * sp.factor, tp.factor * sp.offset + tp.offset)
+            targets.setdefault(c.target[0], {}).setdefault(tp.variable, []).append(link)
+        manip = {}
+        for m in self.manipulators:
+            tp = self.system.instances[m.instance].port(m.port)
+            targets.setdefault(m.instance, {}).setdefault(tp.variable, [])
+            manip.setdefault((m.instance, tp.variable), []).append((m, tp.factor, tp.offset))
+        write_io = []
+        for s, inputs in targets.items():
+            names = list(inputs)
+            vrs, buf, n = self.slaves[s].real_io(names)
+            links = [inputs[x] for x in names]
+            manips = [manip.get((s, x), []) for x in names]
+            write_io.append((self.slaves[s].fmu, vrs, buf, n, links, manips))
+        return [(self.slaves[s].fmu, *io) for s, io in read_io.items()], write_io
+
+    # -- the run ------------------------------------------------------------------------
+    def run(self, start_values: dict, observers=(), record=None) -> RunResult:
+        """start_values: instance -> {variable: value}; record(t, values) per output sample."""
+        h, n_steps = self.h, int(round(self.duration / self.h))
+        t0 = wallclock.perf_counter()
+        k = 0
+        try:
+            for name, slave in self.slaves.items():
+                slave.instantiate()
+            for name, slave in self.slaves.items():
+                slave.initialise(start_values.get(name, {}), self.system.instances[name].where)
+            reads, writes = self._links()
+            _, plan = self.recorded_columns()
+            rec_io = []
+            for name, (outs, factors, offsets) in plan.items():
+                vrs, buf, n = self.slaves[name].real_io(outs)
+                rec_io.append((self.slaves[name].fmu, vrs, buf, n, factors, offsets))
+            fmus = [s.fmu for s in self.slaves.values()]
+            for k in range(n_steps + 1):
+                t = k * h
+                for fmu, vrs, buf, n in reads:
+                    fmu.fmi2GetReal(fmu.component, vrs, n, buf)
+                for fmu, vrs, buf, n, links, manips in writes:
+                    for i in range(n):
+                        v = 0.0
+                        for src, j, a, b in links[i]:
+                            v += a * src[j] + b
+                        for m, a, b in manips[i]:
+                            v += a * m.value(t) + b
+                        buf[i] = v
+                    fmu.fmi2SetReal(fmu.component, vrs, n, buf)
+                if k % self.every == 0:
+                    values = []
+                    for fmu, vrs, buf, n, factors, offsets in rec_io:
+                        fmu.fmi2GetReal(fmu.component, vrs, n, buf)
+                        values.extend(f * x + o for x, f, o in zip(buf, factors, offsets))
+                    if record is not None:
+                        record(t, values)
+                    for obs in observers:
+                        obs.observe(t, values)
+                if k == n_steps:
+                    break
+                for fmu in fmus:
+                    fmu.fmi2DoStep(fmu.component, t, h, 1)
+            return RunResult("ok", "", n_steps * h, wallclock.perf_counter() - t0, n_steps)
+        except RunDiverged as err:
+            return RunResult("uncontrollable", str(err), k * h, wallclock.perf_counter() - t0, k)
+        except UserError:
+            raise
+        except Exception as err:            # an FMU refused a call: report its own message
+            culprit = next((s for s in self.slaves.values() if s.messages), None)
+            detail = f"{culprit.name}: {culprit.last_error()}" if culprit else str(err)
+            return RunResult("failed", f"t = {k * h:.4f} s: {detail}", k * h,
+                             wallclock.perf_counter() - t0, k)
+        finally:
+            for slave in self.slaves.values():
+                slave.close()

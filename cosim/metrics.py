@@ -1,0 +1,41 @@
+"""Run metrics and the costs of thesis eq. (22)-(25) as interpreted in SPEC D9."""
+from __future__ import annotations
+
+import numpy as np
+
+G = 9.81
+
+
+def cocontraction_time_factor(T_hand: np.ndarray) -> float:
+    """Section 6.5: fraction of time in which |T_hand| has a positive derivative."""
+    d = np.diff(np.abs(T_hand))
+    return float(np.mean(d > 0)) if len(d) else 0.0
+
+
+def lateral_error(data: dict, road) -> np.ndarray:
+    return data["vehicle.Y"] - road.y_at(data["vehicle.X"])
+
+
+def compute(data: dict, road, status: str, e_setting, amplitude_window=None) -> dict:
+    """Summary metrics; costs only for a run that completed (SPEC D9)."""
+    y_err = lateral_error(data, road)
+    m = {
+        "max_abs_lateral_error_m": float(np.max(np.abs(y_err))),
+        "max_abs_ay_g": float(np.max(np.abs(data["vehicle.ay"])) / G),
+        "max_abs_T_hand_Nm": float(np.max(np.abs(data["driver.T_hand"]))),
+        "final_sw_angle_rad": float(data["steering.sw_angle"][-1]),
+        "limiter_clipped_samples": int(data["driver.limiter_clip_count"][-1]),
+    }
+    if amplitude_window:
+        window = data["time"] >= data["time"][-1] - amplitude_window
+        for key, col in (("T_hand_amplitude_Nm", "driver.T_hand"), ("sw_angle_amplitude_rad", "steering.sw_angle")):
+            x = data[col][window]
+            m[key] = float((x.max() - x.min()) / 2)
+    if status != "ok":
+        return m
+    e = cocontraction_time_factor(data["driver.T_hand"]) if e_setting == "measured" else float(e_setting)
+    m["cocontraction_time_factor_e"] = e
+    m["J_P"] = float(np.mean(y_err ** 2))                                                    # eq. 22a
+    m["J_MW"] = float(np.mean((data["driver.T_brain"] + data["driver.T_reflex"]) ** 2))       # eq. 23a
+    m["J_PW"] = float(np.mean((data["driver.T_muscle"] + e * data["driver.T_cocontraction"]) ** 2))  # 24a, 25
+    return m

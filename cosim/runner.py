@@ -1,0 +1,61 @@
+"""Run one scenario end to end: results.csv, summary.json and plots in an output folder."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from nms_models.parameters import PREVIEW
+from nms_models.road import make_road
+
+from . import metrics
+from .execution import Execution
+from .observers import ControllabilityWatch, Recorder
+from .plots import plot_run
+from .scenario import Scenario, build_system, check_step, load_vehicle_swap
+
+DEFAULT_FMU_DIR = Path(__file__).resolve().parent.parent / "build" / "fmus"
+
+
+def scenario_road(sc: Scenario, driver_params: dict):
+    width = float(driver_params.get("vehicle_width", PREVIEW["vehicle_width"].value))
+    x0 = float(driver_params.get("road_x_start", PREVIEW["road_x_start"].value))
+    return make_road(sc.road, width, x0)
+
+
+def run(sc: Scenario, out: Path, step=None, fmu_dir: Path = DEFAULT_FMU_DIR, vehicle_file=None,
+        plots=True, output_interval=None) -> dict:
+    h = check_step(sc, step)
+    vehicle = load_vehicle_swap(vehicle_file) if vehicle_file else None
+    system, params, manipulators = build_system(sc, Path(fmu_dir), vehicle)
+    road, cones = scenario_road(sc, params["driver"])
+    execution = Execution(system, h, sc.duration, manipulators, output_interval or sc.output_interval)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    columns, _ = execution.recorded_columns()
+    summary = {"scenario": sc.name, "status": "running", "thesis": sc.thesis, "step": h,
+               "duration": sc.duration, "metrics": {}}
+    _write_summary(out, summary)
+    recorder = Recorder(out / "results.csv", columns)
+    follows_road = params["driver"].get("desired_source", "preview") == "preview"
+    watch = ControllabilityWatch(columns, road if follows_road else None)
+    try:
+        result = execution.run(params, observers=[watch], record=recorder.observe)
+    finally:
+        recorder.close()
+    summary.update(status=result.status, message=result.message, t_end=result.t_end,
+                   wall_seconds=round(result.wall_seconds, 3),
+                   realtime_factor=round(result.t_end / result.wall_seconds, 2) if result.wall_seconds else None)
+    if result.status != "ok":
+        summary["partial"] = True
+    data = recorder.table()
+    if len(data["time"]):
+        summary["metrics"] = metrics.compute(data, road, result.status, sc.cocontraction_time_factor,
+                                             sc.amplitude_window)
+        if plots:
+            plot_run(data, road, cones, sc.name, out)
+    _write_summary(out, summary)
+    return summary
+
+
+def _write_summary(out: Path, summary: dict):
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")

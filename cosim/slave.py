@@ -1,0 +1,117 @@
+"""One FMI 2.0 co-simulation FMU instance, loaded with fmpy (FMU2Slave)."""
+from __future__ import annotations
+
+import ctypes
+import difflib
+import shutil
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference
+from fmpy.fmi2 import defaultCallbacks
+
+from .errors import UserError
+
+
+class Slave:
+    """Parses the model description once; value references and types by variable name."""
+
+    def __init__(self, name: str, fmu_path: Path, where: str = "system"):
+        fmu_path = Path(fmu_path)
+        self.name, self.path = name, fmu_path
+        if not fmu_path.is_file():
+            raise UserError(where, f"{name}.fmu", f"FMU not found: {fmu_path}",
+                            "run 'cosim build' or give the right path")
+        try:
+            md = read_model_description(str(fmu_path), validate=False)
+        except Exception as err:  # fmpy raises several types for broken archives
+            raise UserError(where, f"{name}.fmu", f"cannot read {fmu_path}: {err}",
+                            "give an FMI 2.0 co-simulation FMU") from None
+        if md.fmiVersion != "2.0" or md.coSimulation is None:
+            raise UserError(where, f"{name}.fmu", f"{fmu_path.name} is FMI {md.fmiVersion} "
+                            f"{'without' if md.coSimulation is None else 'with'} co-simulation",
+                            "give an FMI 2.0 co-simulation FMU")
+        self.md = md
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.fmu = None
+        self.messages: list[str] = []
+        self._unzipdir = None
+
+    # -- model description queries ------------------------------------------------------
+    def variable(self, var: str, causality: tuple[str, ...], where: str, field: str):
+        v = self.variables.get(var)
+        if v is None:
+            close = difflib.get_close_matches(var, list(self.variables), n=3)
+            raise UserError(where, field, f"{self.path.name} has no variable '{var}'",
+                            f"use one of {close}" if close else "check the FMU's variable names")
+        if v.causality not in causality:
+            raise UserError(where, field, f"'{var}' of {self.path.name} has causality "
+                            f"'{v.causality}', expected {' or '.join(causality)}",
+                            "map it to a variable of the right causality")
+        return v
+
+    def outputs(self) -> list[str]:
+        return [v.name for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
+
+    # -- lifecycle ----------------------------------------------------------------------
+    def instantiate(self):
+        self._unzipdir = extract(str(self.path))
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzipdir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=self.name)
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+        self.callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        self.callbacks.freeMemory = defaultCallbacks.freeMemory
+        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=False)
+
+    def _log(self, env, instance, status, category, message):
+        if status >= 2:   # warning and worse
+            self.messages.append(message.decode("utf-8", "replace") if message else "")
+
+    def set_start_values(self, values: dict, where: str):
+        for name, value in values.items():
+            v = self.variable(name, ("parameter", "input"), where, f"{self.name}.{name}")
+            vr = [v.valueReference]
+            try:
+                if v.type == "Real":
+                    self.fmu.setReal(vr, [float(value)])
+                elif v.type in ("Integer", "Enumeration"):
+                    self.fmu.setInteger(vr, [int(value)])
+                elif v.type == "Boolean":
+                    self.fmu.setBoolean(vr, [bool(value)])
+                else:
+                    self.fmu.setString(vr, [str(value)])
+            except (TypeError, ValueError):
+                raise UserError(where, f"{self.name}.{name}", f"value {value!r} does not fit type "
+                                f"{v.type}", f"give a {v.type} value") from None
+
+    def initialise(self, start_values: dict, where: str, t0: float = 0.0):
+        self.fmu.setupExperiment(startTime=t0)
+        self.fmu.enterInitializationMode()
+        self.set_start_values(start_values, where)
+        self.fmu.exitInitializationMode()
+
+    def real_io(self, names: list[str]):
+        """Preallocated ctypes buffers for fast get/set of a fixed list of Real variables."""
+        n = len(names)
+        vrs = (fmi2ValueReference * n)(*[self.variables[x].valueReference for x in names])
+        return vrs, (fmi2Real * n)(), n
+
+    def last_error(self) -> str:
+        return self.messages[-1] if self.messages else "no message from the FMU"
+
+    def close(self):
+        if self.fmu is not None:
+            try:
+                self.fmu.terminate()
+            except Exception:
+                pass
+            try:
+                self.fmu.freeInstance()
+            except Exception:
+                pass
+            self.fmu = None
+        if self._unzipdir:
+            shutil.rmtree(self._unzipdir, ignore_errors=True)
+            self._unzipdir = None
