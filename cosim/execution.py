@@ -16,6 +16,15 @@ from .slave import Slave
 from .system import SystemStructure
 
 
+class FmuCallFailed(Exception):
+    """An FMI call returned fmi2Error or worse."""
+
+
+def _raw(fmu, name):
+    """The FMU's C function itself (argtypes set by fmpy), without fmpy's per-call wrapper."""
+    return getattr(fmu.dll, name)
+
+
 @dataclass
 class RunResult:
     status: str            # ok | uncontrollable | failed
@@ -95,7 +104,9 @@ class Execution:
             links = [inputs[x] for x in names]
             manips = [manip.get((s, x), []) for x in names]
             write_io.append((self.slaves[s].fmu, vrs, buf, n, links, manips))
-        return [(self.slaves[s].fmu, *io) for s, io in read_io.items()], write_io
+        return [(_raw(self.slaves[s].fmu, "fmi2GetReal"), self.slaves[s].fmu.component, *io)
+                for s, io in read_io.items()], \
+            [(_raw(fmu, "fmi2SetReal"), fmu.component, *rest) for fmu, *rest in write_io]
 
     # -- the run ------------------------------------------------------------------------
     def run(self, start_values: dict, observers=(), record=None) -> RunResult:
@@ -112,14 +123,16 @@ class Execution:
             _, plan = self.recorded_columns()
             rec_io = []
             for name, (outs, factors, offsets) in plan.items():
-                vrs, buf, n = self.slaves[name].real_io(outs)
-                rec_io.append((self.slaves[name].fmu, vrs, buf, n, factors, offsets))
-            fmus = [s.fmu for s in self.slaves.values()]
+                fmu = self.slaves[name].fmu
+                rec_io.append((_raw(fmu, "fmi2GetReal"), fmu.component,
+                               *self.slaves[name].real_io(outs), factors, offsets))
+            steppers = [(name, _raw(s.fmu, "fmi2DoStep"), s.fmu.component) for name, s in self.slaves.items()]
             for k in range(n_steps + 1):
                 t = k * h
-                for fmu, vrs, buf, n in reads:
-                    fmu.fmi2GetReal(fmu.component, vrs, n, buf)
-                for fmu, vrs, buf, n, links, manips in writes:
+                for get, comp, vrs, buf, n in reads:
+                    if get(comp, vrs, n, buf) > 1:
+                        raise FmuCallFailed("fmi2GetReal")
+                for set_, comp, vrs, buf, n, links, manips in writes:
                     for i in range(n):
                         v = 0.0
                         for src, j, a, b in links[i]:
@@ -127,11 +140,12 @@ class Execution:
                         for m, a, b in manips[i]:
                             v += a * m.value(t) + b
                         buf[i] = v
-                    fmu.fmi2SetReal(fmu.component, vrs, n, buf)
+                    if set_(comp, vrs, n, buf) > 1:
+                        raise FmuCallFailed("fmi2SetReal")
                 if k % self.every == 0:
                     values = []
-                    for fmu, vrs, buf, n, factors, offsets in rec_io:
-                        fmu.fmi2GetReal(fmu.component, vrs, n, buf)
+                    for get, comp, vrs, buf, n, factors, offsets in rec_io:
+                        get(comp, vrs, n, buf)
                         values.extend(f * x + o for x, f, o in zip(buf, factors, offsets))
                     if record is not None:
                         record(t, values)
@@ -139,8 +153,9 @@ class Execution:
                         obs.observe(t, values)
                 if k == n_steps:
                     break
-                for fmu in fmus:
-                    fmu.fmi2DoStep(fmu.component, t, h, 1)
+                for name, do_step, comp in steppers:
+                    if do_step(comp, t, h, 1) > 1:
+                        raise FmuCallFailed(f"{name}: fmi2DoStep")
             return RunResult("ok", "", n_steps * h, wallclock.perf_counter() - t0, n_steps)
         except RunDiverged as err:
             return RunResult("uncontrollable", str(err), k * h, wallclock.perf_counter() - t0, k)

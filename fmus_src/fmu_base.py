@@ -45,6 +45,23 @@ class ThinSlave(Fmi2Slave):
                                         variability=Fmi2Variability.continuous,
                                         initial=None, description=description))
 
+    # pythonfmu calls these for every fmi2GetReal / fmi2SetReal: plain attribute access by
+    # value reference instead of the per-variable getter and setter closures.
+    def get_real(self, vrs):
+        names, d = self._real_names(), self.__dict__
+        return [d[names[vr]] for vr in vrs]
+
+    def set_real(self, vrs, values):
+        names, d = self._real_names(), self.__dict__
+        for vr, value in zip(vrs, values):
+            d[names[vr]] = value
+
+    def _real_names(self):
+        names = self.__dict__.get("_names_by_vr")
+        if names is None:
+            names = self._names_by_vr = {vr: v.local_name for vr, v in self.vars.items()}
+        return names
+
     def values_of(self, table: dict) -> dict:
         return {name: getattr(self, name) for name in table}
 

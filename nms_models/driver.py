@@ -135,6 +135,7 @@ class DriverStepper:
     Inputs arrive sampled at t_k. Held inputs are extrapolated linearly from the last
     two samples inside the step, delayed signals are interpolated from their history,
     and every linear block is advanced exactly (lti.RampHoldDiscretisation): SPEC H1.
+    The spindle torque is linear in the delayed errors, so the torque itself is delayed.
     """
 
     OUTPUTS = ("T_hand", "sw_angle_desired", "T_brain", "T_muscle", "T_intrinsic", "T_reflex",
@@ -146,32 +147,33 @@ class DriverStepper:
         p = driver.p
         self.desired = RampHoldDiscretisation(driver.desired_path, h)
         self.arm = RampHoldDiscretisation(driver.arm, h)
+        self.Cd, self.Dd = driver.desired_path.C, driver.desired_path.D[:, 0]
+        self.Ca, self.Da = driver.arm.C[:4], driver.arm.D[:4]
         self.zd = np.zeros(driver.desired_path.n_states)
         self.xa = np.zeros(4)
-        self.yd = driver.desired_path.C @ self.zd          # desired-path outputs at t_k
+        self.yd = (self.Cd @ self.zd).tolist()             # desired-path outputs at t_k
         self.visual = DelayLine(p["tau_visual"], h) if driver.visual_delay == "transport" else None
-        self.spin_th = DelayLine(p["tau_spin"], h)
-        self.spin_w = DelayLine(p["tau_spin"], h)
-        self.gto = DelayLine(p["tau_gto"], h)
+        self.spindle = DelayLine(p["tau_spin"], h)
+        self.gto = DelayLine(p["tau_gto"], h) if driver.K_gto else None
         self.corr_e = DelayLine(p["tau_corr"], h)
-        self.corr_rate = DelayLine(p["tau_corr"], h)
+        self.corr_rate = DelayLine(p["tau_corr"], h) if p["D_corr"] else None
         self.e_integral = 0.0
         self.T_brain = 0.0
-        self.T_corr = 0.0
         self.prev_p = None
         self.prev_sw = None
-        self.clip_count = 0
+        self.clip_count = 0.0
         self.out = dict.fromkeys(self.OUTPUTS, 0.0)
         self.out["T_cocontraction"] = driver.T_cocontraction
 
     def step(self, t, sw, sw_rate, X, Y, psi, vy, r, command):
         d, h = self.d, self.h
+        out = self.out
         # 1. the desired angle source, sampled at t_k
         p_k = d.preview.desired_sw_angle(X, Y, psi, vy, r, sw) if d.preview else command
         if self.visual is not None:
-            self.visual.push(t, p_k)
-            p0 = self.visual.delayed(t)
-            dp = (self.visual.delayed(t + h) - p0) / h
+            self.visual.push(p_k)
+            p0 = self.visual.now()
+            dp = (self.visual.next() - p0) / h
         else:
             p0 = p_k
             dp = 0.0 if self.prev_p is None else (p_k - self.prev_p) / h
@@ -179,7 +181,8 @@ class DriverStepper:
         # 2. visual lag + inverse internal model, exact over the step
         yd0 = self.yd
         self.zd = zd = self.desired.step(self.zd, (p0,), (dp,))
-        self.yd = yd1 = d.desired_path.C @ zd + d.desired_path.D[:, 0] * (p0 + dp * h)
+        self.yd = yd1 = (self.Cd @ zd + self.Dd * (p0 + dp * h)).tolist()
+        out["sw_angle_desired"], out["T_feedforward"], out["preview_angle"] = yd1[0], yd1[1], p_k
         # 3. held plant measurements, extrapolated
         if self.prev_sw is None:
             dsw = dsw_rate = 0.0
@@ -187,39 +190,39 @@ class DriverStepper:
             dsw, dsw_rate = (sw - self.prev_sw[0]) / h, (sw_rate - self.prev_sw[1]) / h
         self.prev_sw = (sw, sw_rate)
         sw1, sw_rate1 = sw + dsw * h, sw_rate + dsw_rate * h
-        out = self.out
-        out["sw_angle_desired"], out["T_feedforward"], out["preview_angle"] = yd1[0], yd1[1], p_k
         if d.variant == "angle_servo":
             out["T_hand"] = out["T_muscle"] = d.servo_torque(yd1[6], yd1[4], yd1[5], sw1, sw_rate1)
             return out
-        # 4. neural histories at t_k
+        # 4. neural signals: push the values at t_k, read them tau back from t_k and t_{k+1}
         xa = self.xa
-        self.spin_th.push(t, xa[2] - yd0[2])
-        self.spin_w.push(t, xa[3] - yd0[3])
-        self.gto.push(t, xa[0])
-        self.corr_e.push(t, yd0[4] - sw)
-        self.corr_rate.push(t, yd0[5] - sw_rate)
-        t1 = t + h
-        spin0 = d.spindle_torque(self.spin_th.delayed(t), self.spin_w.delayed(t)) + \
-            d.gto_torque(self.gto.delayed(t))
-        spin1 = d.spindle_torque(self.spin_th.delayed(t1), self.spin_w.delayed(t1)) + \
-            d.gto_torque(self.gto.delayed(t1))
+        self.spindle.push(d.spindle_torque(xa[2] - yd0[2], xa[3] - yd0[3]))
+        reflex0, reflex1 = self.spindle.now(), self.spindle.next()
+        if self.gto is not None:
+            self.gto.push(d.gto_torque(xa[0]))
+            reflex0 += self.gto.now()
+            reflex1 += self.gto.next()
         # 5. correction torque and limited brain command at t_{k+1}
-        e0, e1 = self.corr_e.delayed(t), self.corr_e.delayed(t1)
-        self.e_integral += 0.5 * h * (e0 + e1)
-        T_corr1 = d.correction_torque(e1, self.corr_rate.delayed(t1), self.e_integral)
+        self.corr_e.push(yd0[4] - sw)
+        e1 = self.corr_e.next()
+        self.e_integral += 0.5 * h * (self.corr_e.now() + e1)
+        if self.corr_rate is not None:
+            self.corr_rate.push(yd0[5] - sw_rate)
+            e_rate1 = self.corr_rate.next()
+        else:
+            e_rate1 = 0.0
+        T_corr1 = d.correction_torque(e1, e_rate1, self.e_integral)
         T_ff1 = yd1[1]
         T_brain1 = d.brain_command(T_ff1, T_corr1)
         if T_brain1 != T_ff1 + T_corr1:
-            self.clip_count += 1
+            self.clip_count += 1.0
         # 6. arm block, exact over the step with all inputs linear in time
-        u0 = (self.T_brain + spin0, sw, sw_rate, yd0[2], yd0[3])
-        du = ((T_brain1 + spin1 - u0[0]) / h, dsw, dsw_rate, (yd1[2] - yd0[2]) / h,
-              (yd1[3] - yd0[3]) / h)
+        u0 = (self.T_brain + reflex0, sw, sw_rate, yd0[2], yd0[3])
+        u1 = (T_brain1 + reflex1, sw1, sw_rate1, yd1[2], yd1[3])
+        du = ((u1[0] - u0[0]) / h, dsw, dsw_rate, (u1[3] - u0[3]) / h, (u1[4] - u0[4]) / h)
         self.xa = xa = self.arm.step(xa, u0, du)
         self.T_brain = T_brain1
-        ya = d.arm.C @ xa + d.arm.D @ (T_brain1 + spin1, sw1, sw_rate1, yd1[2], yd1[3])
-        out["T_hand"], out["T_intrinsic"], out["T_muscle"], out["arm_angle"] = ya[0], ya[1], ya[2], ya[3]
-        out["T_brain"], out["T_reflex"], out["T_correction"] = T_brain1, spin1, T_corr1
+        ya = (self.Ca @ xa + self.Da @ u1).tolist()
+        out["T_hand"], out["T_intrinsic"], out["T_muscle"], out["arm_angle"] = ya
+        out["T_brain"], out["T_reflex"], out["T_correction"] = T_brain1, reflex1, T_corr1
         out["limiter_clip_count"] = self.clip_count
         return out

@@ -18,7 +18,6 @@ copy's arm angle and rate are the expected hand position (the moving reference,
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import butter
 
 from .lti import LinearSystem
 from .nms import arm_system
@@ -59,9 +58,13 @@ def arm_steering_vehicle(J_arm, K_cont, B_cont, f_act, beta_act, **plant) -> Lin
 
 
 def butterworth_denominator(f_cut: float, order: int = 5) -> np.ndarray:
-    """Monic coefficients [1, p_{n-1}, ..., p_0] with p_0 = w_c^n."""
-    _, a = butter(order, 2.0 * np.pi * f_cut, analog=True)
-    return a / a[0]
+    """Monic coefficients [1, p_{n-1}, ..., p_0] of the analog Butterworth, p_0 = w_c^n.
+
+    Poles w_c exp(j pi (2k + n - 1) / (2n)), k = 1..n (left half plane)."""
+    wc = 2.0 * np.pi * f_cut
+    k = np.arange(1, order + 1)
+    poles = wc * np.exp(1j * np.pi * (2 * k + order - 1) / (2 * order))
+    return np.real(np.poly(poles))
 
 
 def full_inverse_model(G: LinearSystem, f_cut: float) -> LinearSystem:

@@ -45,7 +45,8 @@ class RampHoldDiscretisation:
     """Exact step of a LinearSystem over h for u(t_k + s) = u_k + du_dt * s, 0 <= s <= h.
 
     x_{k+1} = Phi x_k + Gamma0 u_k + Gamma1 du_dt, from one matrix exponential of the
-    system augmented by the input and its slope (exact for any h, no sub-steps).
+    system augmented by the input and its slope (exact for any h, no sub-steps). The
+    three matrices are stacked so that a step is one matrix-vector product.
     """
 
     def __init__(self, system: LinearSystem, h: float):
@@ -55,59 +56,53 @@ class RampHoldDiscretisation:
         M[:n, n:n + m] = system.B
         M[n:n + m, n + m:] = np.eye(m)
         E = expm(M * h)
-        self.Phi = np.ascontiguousarray(E[:n, :n])
-        self.Gamma0 = np.ascontiguousarray(E[:n, n:n + m])
-        self.Gamma1 = np.ascontiguousarray(E[:n, n + m:])
+        self.Phi, self.Gamma0, self.Gamma1 = E[:n, :n], E[:n, n:n + m], E[:n, n + m:]
+        self._stacked = np.ascontiguousarray(E[:n, :])
         self.h = h
 
     def step(self, x, u, du_dt):
-        return self.Phi @ x + self.Gamma0 @ u + self.Gamma1 @ du_dt
+        return self._stacked @ np.concatenate((x, u, du_dt))
 
 
 class DelayLine:
-    """Transport delay of a sampled scalar signal, read by linear interpolation.
+    """Transport delay of a signal sampled every macro step h (spinal, GTO, correction,
+    visual transport delays).
 
-    Samples are pushed at the macro-step times; ``value(t)`` returns the signal at
-    t (normally t_now - delay), extrapolating linearly from the last two samples when
-    t lies beyond the newest one (a delay shorter than the macro step) and holding the
-    initial value before the first sample.
+    After ``push(y_k)`` at t_k, ``now()`` and ``next()`` return the signal at t_k - delay and
+    t_{k+1} - delay by linear interpolation between samples, extrapolating from the last
+    two samples when the delay is shorter than h. Before the first sample the signal
+    holds its initial value (the model starts at rest). Interpolation weights are fixed
+    for a fixed step, so they are computed once.
     """
 
     def __init__(self, delay: float, h: float, initial: float = 0.0):
-        self.delay = delay
-        self.h = h
+        self.delay, self.h = delay, h
         self.size = int(math.ceil(delay / h)) + 3
         self.buf = [initial] * self.size
-        self.t0 = None          # time of the newest sample
-        self.head = -1          # index of the newest sample
-        self.count = 0
+        self.head = 0
+        self._now = self._tap(delay / h)
+        self._next = self._tap(delay / h - 1.0)
 
-    def push(self, t: float, value: float):
+    @staticmethod
+    def _tap(back: float):
+        i = max(0, int(math.floor(back)))
+        return i, back - i          # frac < 0 extrapolates beyond the newest sample
+
+    def push(self, value: float):
         self.head = (self.head + 1) % self.size
         self.buf[self.head] = value
-        self.t0 = t
-        self.count += 1
 
-    def delayed(self, t_now: float) -> float:
-        return self.value(t_now - self.delay)
+    def _read(self, tap):
+        i, frac = tap
+        buf, head, size = self.buf, self.head, self.size
+        y_new = buf[(head - i) % size]
+        return y_new + (buf[(head - i - 1) % size] - y_new) * frac
 
-    def value(self, t: float) -> float:
-        if self.count == 0:
-            return self.buf[0]
-        back = (self.t0 - t) / self.h          # samples back from the newest
-        y0 = self.buf[self.head]
-        if back <= 0.0:                        # newer than the newest sample: extrapolate
-            if self.count < 2:
-                return y0
-            return y0 + (y0 - self.buf[(self.head - 1) % self.size]) * (-back)
-        available = min(self.count, self.size)
-        if back >= available - 1:              # older than the history: its first value
-            return self.buf[(self.head - available + 1) % self.size]
-        i = int(back)
-        frac = back - i
-        y_new = self.buf[(self.head - i) % self.size]
-        y_old = self.buf[(self.head - i - 1) % self.size]
-        return y_new + (y_old - y_new) * frac
+    def now(self) -> float:
+        return self._read(self._now)
+
+    def next(self) -> float:
+        return self._read(self._next)
 
 
 def smooth_transition(s: float) -> float:

@@ -22,7 +22,8 @@ class Road:
         seg = np.hypot(np.diff(x), np.diff(y))
         if np.any(seg <= 0):
             raise ValueError("road centre-line points must be distinct and in driving order")
-        self.x, self.y = x.tolist(), y.tolist()
+        self.x_array, self.y_array = x, y
+        self.x, self.y = x.tolist(), y.tolist()        # lists: fast scalar access in errors()
         seg_heading = np.unwrap(np.arctan2(np.diff(y), np.diff(x)))
         # heading at the vertices (mean of the adjacent segments): continuous along the road
         self.heading = np.concatenate([[seg_heading[0]], 0.5 * (seg_heading[1:] + seg_heading[:-1]),
@@ -32,7 +33,7 @@ class Road:
 
     def y_at(self, X):
         """Centre-line Y at global X (roads that are functions of X, for costs and plots)."""
-        return np.interp(X, self.x, self.y)
+        return np.interp(X, self.x_array, self.y_array)
 
     def errors(self, px, py, ppsi):
         """(lateral error, yaw error) of the road relative to point (px, py) with heading ppsi.

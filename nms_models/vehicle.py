@@ -59,19 +59,24 @@ class BicycleVehicle:
         """Advance over h with inputs linear in time inside the step (SPEC H1), RK4 sub-steps."""
         dt = h / n_sub
         f = self.derivatives
-        t = 0.0
-        for _ in range(n_sub):
+        vy, r, X, Y, psi = x
+        for i in range(n_sub):
+            t = i * dt
             d1, F1 = delta0 + ddelta_dt * t, F0 + dF_dt * t
             d2, F2 = d1 + ddelta_dt * 0.5 * dt, F1 + dF_dt * 0.5 * dt
             d3, F3 = d1 + ddelta_dt * dt, F1 + dF_dt * dt
-            k1 = f(x, d1, F1)
-            k2 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k1)], d2, F2)
-            k3 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k2)], d2, F2)
-            k4 = f([xi + dt * ki for xi, ki in zip(x, k3)], d3, F3)
-            x = [xi + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d)
-                 for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
-            t += dt
-        return x
+            a1, b1, c1, e1, g1 = f((vy, r, X, Y, psi), d1, F1)
+            q = 0.5 * dt
+            a2, b2, c2, e2, g2 = f((vy + q * a1, r + q * b1, 0.0, 0.0, psi + q * g1), d2, F2)
+            a3, b3, c3, e3, g3 = f((vy + q * a2, r + q * b2, 0.0, 0.0, psi + q * g2), d2, F2)
+            a4, b4, c4, e4, g4 = f((vy + dt * a3, r + dt * b3, 0.0, 0.0, psi + dt * g3), d3, F3)
+            w = dt / 6.0
+            vy += w * (a1 + 2.0 * (a2 + a3) + a4)
+            r += w * (b1 + 2.0 * (b2 + b3) + b4)
+            X += w * (c1 + 2.0 * (c2 + c3) + c4)
+            Y += w * (e1 + 2.0 * (e2 + e3) + e4)
+            psi += w * (g1 + 2.0 * (g2 + g3) + g4)
+        return [vy, r, X, Y, psi]
 
     # -- linear model (eq. 12) -----------------------------------------------------------
     def lateral_matrices(self):
