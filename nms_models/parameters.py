@@ -75,8 +75,8 @@ DRIVER = {
                        "section 5.1.2"),
     "K_brain_original": P(1.0, "N.m/rad", "original model: desired angle to brain command",
                           "SPEC D6"),
-    "K_servo": P(2000.0, "N.m/rad", "angle-servo baseline: position gain", "SPEC D7"),
-    "B_servo": P(40.0, "N.m.s/rad", "angle-servo baseline: rate gain", "SPEC D7"),
+    "K_servo": P(400.0, "N.m/rad", "angle-servo baseline: position gain", "SPEC D7"),
+    "B_servo": P(8.0, "N.m.s/rad", "angle-servo baseline: rate gain", "SPEC D7"),
 }
 
 PREVIEW = {

@@ -1,0 +1,193 @@
+"""Monolithic reference: the same physics cores as the FMUs, assembled into one delay
+ODE and integrated by scipy's DOP853 at tight tolerance, with no FMI in between.
+
+The delays (spinal, GTO, correction, visual transport) are handled by the method of
+steps: the run is integrated in chunks no longer than the shortest delay, and delayed
+quantities are read from the dense output of the chunks already done. It bounds the
+co-simulation error (coupling, extrapolation, sampling of the preview) of a scenario.
+"""
+from __future__ import annotations
+
+import bisect
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from nms_models import parameters as P
+from nms_models.driver import NMSDriver, make_road
+from nms_models.steering import steering_system
+from nms_models.vehicle import BicycleVehicle
+
+from .manipulators import make_shape
+from .scenario import Scenario
+
+DRIVER_CHOICES = {"variant": "nms", "visual_delay": "erlang", "desired_source": "preview",
+                  "road": "iso3888_1"}
+DRIVER_SWITCHES = {"enable_intrinsic": "intrinsic", "enable_reflexes": "reflexes",
+                   "enable_correction": "correction"}
+
+
+class _History:
+    """Dense output of the chunks integrated so far; the initial state before t = 0."""
+
+    def __init__(self, x0):
+        self.x0, self.starts, self.sols = np.asarray(x0, float), [], []
+
+    def add(self, t0, sol):
+        self.starts.append(t0)
+        self.sols.append(sol)
+
+    def __call__(self, t):
+        if t <= 0.0 or not self.sols:
+            return self.x0
+        i = bisect.bisect_right(self.starts, t) - 1
+        return self.sols[max(i, 0)](t)
+
+
+class MonolithicReference:
+    def __init__(self, sc: Scenario, params: dict):
+        dpar = params["driver"]
+        self.vpar = {**P.values(P.VEHICLE), **{k: v for k, v in params["vehicle"].items() if k != "tyre_model"}}
+        self.spar = {**P.values(P.STEERING), **params["steering"]}
+        driver_values = {**P.values(P.DRIVER), **P.values(P.PREVIEW)}
+        driver_values.update({k: v for k, v in dpar.items() if k in driver_values})
+        internal = {k: v.value for k, v in {**P.VEHICLE, **P.STEERING}.items() if k in P.INTERNAL_MODEL_COPY}
+        internal.update({k[3:]: v for k, v in dpar.items() if k.startswith("im_")})
+        choice = {k: dpar.get(k, v) for k, v in DRIVER_CHOICES.items()}
+        switches = {arg: bool(dpar.get(k, True)) for k, arg in DRIVER_SWITCHES.items()}
+        road = make_road(choice["road"], driver_values) if choice["desired_source"] == "preview" else None
+        self.driver = d = NMSDriver(driver_values, internal, choice["variant"], choice["visual_delay"],
+                                    choice["desired_source"], road, **switches)
+        self.vehicle = BicycleVehicle(tyre_model=params["vehicle"].get("tyre_model", "linear"), **self.vpar)
+        self.steering = steering_system(**self.spar)
+        self.inputs = self._inputs(sc)
+        self.n_d = d.desired_path.n_states
+        # state layout: vehicle 5 | steering 4 | desired path n_d | arm 4 | correction integral 1
+        self.iv, self.is_ = slice(0, 5), slice(5, 9)
+        self.id_ = slice(9, 9 + self.n_d)
+        self.ia = slice(9 + self.n_d, 13 + self.n_d)
+        self.ii = 13 + self.n_d
+        self.n = self.ii + 1
+        p = d.p
+        delays = [p["tau_spin"], p["tau_corr"]] + ([p["tau_gto"]] if d.K_gto else []) + \
+                 ([p["tau_visual"]] if d.visual_delay == "transport" else [])
+        self.chunk = min(delays)
+        self.history = _History(np.zeros(self.n))
+        self._feedthrough = bool(np.any(d.desired_path.D[2:6] != 0.0))
+        if self._feedthrough and d.visual_delay == "transport":
+            raise ValueError("reference: a transport visual delay without Erlang lag is not supported")
+
+    def _inputs(self, sc):
+        e = self.spar["e"]
+        fns = {"driver.sw_angle_command": [], "steering.F_rack_dist": [], "vehicle.F_dist_front": []}
+        for spec in sc.inputs:
+            f = make_shape(spec["shape"], spec["fields"])
+            if spec["target"] == "front_axle_force":
+                if spec["path"] in ("rack", "both"):
+                    fns["steering.F_rack_dist"].append(lambda t, f=f: f(t) / e)
+                if spec["path"] in ("body", "both"):
+                    fns["vehicle.F_dist_front"].append(f)
+            else:
+                fns.setdefault(spec["target"], []).append(f)
+        return {k: (lambda t, fs=tuple(v): sum(f(t) for f in fs)) for k, v in fns.items()}
+
+    # -- algebra at one instant ---------------------------------------------------------------
+    def _desired_input(self, t, x):
+        d = self.driver
+        if d.preview is None:
+            return self.inputs["driver.sw_angle_command"](t)
+        if d.visual_delay == "transport":
+            t, x = t - d.p["tau_visual"], self.history(t - d.p["tau_visual"])
+            if t < 0.0:
+                x = self.history.x0
+        xv, xs = x[self.iv], x[self.is_]
+        return d.preview.desired_sw_angle(xv[2], xv[3], xv[4], xv[0], xv[1], xs[0])
+
+    def _desired_outputs(self, t, x):
+        dp = self.driver.desired_path
+        p = self._desired_input(t, x)
+        return dp.C @ x[self.id_] + dp.D[:, 0] * p, p
+
+    def _expected(self, x):
+        """Moving reference and expected wheel angle/rate [th_ref, w_ref, th_sw_exp, w_sw_exp]
+        of a (delayed) state, without re-evaluating the preview when they do not feed through."""
+        dp = self.driver.desired_path
+        y = dp.C[2:6] @ x[self.id_]
+        if self._feedthrough:
+            y = y + dp.D[2:6, 0] * self._desired_input(0.0, x)
+        return y
+
+    def signals(self, t, x):
+        """Everything the derivatives need, and the recorded outputs, at time t."""
+        d = self.driver
+        yd, p = self._desired_outputs(t, x)
+        xs, xa = x[self.is_], x[self.ia]
+        th_sw, w_sw = xs[0], xs[1]
+        x_tau = self.history(t - d.p["tau_spin"])
+        ref_tau = self._expected(x_tau)
+        xa_tau = x_tau[self.ia]
+        reflex = d.spindle_torque(xa_tau[2] - ref_tau[0], xa_tau[3] - ref_tau[1])
+        if d.K_gto:
+            reflex += d.gto_torque(self.history(t - d.p["tau_gto"])[self.ia][0])
+        tc = t - d.p["tau_corr"]
+        if tc > 0:
+            x_c = self.history(tc)
+            exp_c = self._expected(x_c)
+            e_c, e_rate = exp_c[2] - x_c[self.is_][0], exp_c[3] - x_c[self.is_][1]
+        else:
+            e_c = e_rate = 0.0
+        T_corr = d.correction_torque(e_c, e_rate, x[self.ii])
+        T_brain = d.brain_command(yd[1], T_corr)
+        u_arm = np.array([T_brain + reflex, th_sw, w_sw, yd[2], yd[3]])
+        if d.variant == "angle_servo":
+            T_hand = d.servo_torque(yd[6], yd[4], yd[5], th_sw, w_sw)
+            ya = np.array([T_hand, 0.0, T_hand, 0.0, 0.0])
+        else:
+            ya = d.arm.C @ xa + d.arm.D @ u_arm
+            T_hand = ya[0]
+        delta = self.steering.C[2] @ xs
+        F_body = self.inputs["vehicle.F_dist_front"](t)
+        Fyf, _, ay = self.vehicle.outputs(x[self.iv], delta, F_body)
+        return dict(p=p, yd=yd, u_arm=u_arm, ya=ya, T_hand=T_hand, T_brain=T_brain, reflex=reflex,
+                    T_corr=T_corr, e_c=e_c, delta=delta, F_body=F_body, Fyf=Fyf, ay=ay)
+
+    def derivatives(self, t, x):
+        s = self.signals(t, x)
+        dx = np.empty(self.n)
+        dx[self.iv] = self.vehicle.derivatives(x[self.iv], s["delta"], s["F_body"])
+        u_s = np.array([s["T_hand"], s["Fyf"], self.inputs["steering.F_rack_dist"](t)])
+        dx[self.is_] = self.steering.A @ x[self.is_] + self.steering.B @ u_s
+        dp = self.driver.desired_path
+        dx[self.id_] = dp.A @ x[self.id_] + dp.B[:, 0] * s["p"]
+        arm = self.driver.arm
+        dx[self.ia] = arm.A @ x[self.ia] + arm.B @ s["u_arm"] if self.driver.variant != "angle_servo" else 0.0
+        dx[self.ii] = s["e_c"]
+        return dx
+
+    # -- the run --------------------------------------------------------------------------------
+    def run(self, duration: float, output_times, rtol=1e-8, atol=1e-9) -> dict:
+        x = np.zeros(self.n)
+        t = 0.0
+        while t < duration - 1e-12:
+            t1 = min(t + self.chunk, duration)
+            sol = solve_ivp(self.derivatives, (t, t1), x, method="DOP853", rtol=rtol, atol=atol,
+                            dense_output=True)
+            if not sol.success:
+                raise RuntimeError(f"reference integration failed at t = {t:.4f} s: {sol.message}")
+            self.history.add(t, sol.sol)
+            x, t = sol.y[:, -1], t1
+        return self.sample(output_times)
+
+    def sample(self, times) -> dict:
+        rows = {k: [] for k in ("vehicle.X", "vehicle.Y", "vehicle.psi", "vehicle.ay", "driver.T_hand",
+                                "driver.T_brain", "driver.sw_angle_desired", "steering.sw_angle")}
+        for t in times:
+            x = self.history(t)
+            s = self.signals(t, x)
+            xv = x[self.iv]
+            for key, value in (("vehicle.X", xv[2]), ("vehicle.Y", xv[3]), ("vehicle.psi", xv[4]),
+                               ("vehicle.ay", s["ay"]), ("driver.T_hand", s["T_hand"]),
+                               ("driver.T_brain", s["T_brain"]), ("driver.sw_angle_desired", s["yd"][0]),
+                               ("steering.sw_angle", x[self.is_][0])):
+                rows[key].append(float(value))
+        return {"time": np.asarray(times, float), **{k: np.asarray(v) for k, v in rows.items()}}
