@@ -108,9 +108,8 @@ class DelayLine:
 def smooth_transition(s: float) -> float:
     """C3 step from 0 (s <= 0) to 1 (s >= 1): the 7th-order polynomial 35s^4 - 84s^5 + 70s^6 - 20s^7.
 
-    First to third derivatives vanish at both ends (SPEC D10, H1). Used for road
-    transitions and imposed steps. A C-infinity bump-based step was tried: its larger
-    higher derivatives made the inverse internal model demand 88 Nm in the DLC (39 Nm here).
+    First to third derivatives vanish at both ends (SPEC H1): imposed steps and pulse
+    edges reach the inverse internal model without kinks.
     """
     if s <= 0.0:
         return 0.0

@@ -9,7 +9,6 @@ import math
 
 import numpy as np
 
-from .lti import smooth_transition
 
 SPACING = 0.1   # m between centre-line points
 
@@ -72,11 +71,22 @@ class Road:
         return -cross, h - ppsi
 
 
-def iso3888_1(vehicle_width=1.85, x_start=20.0, lead_out=15.0, spacing=SPACING):
+def blended_ramp(u: float, length: float, sigma: float) -> float:
+    """0 -> 1 linear ramp over [0, length] whose corners are rounded by a Gaussian of width
+    sigma (the ramp convolved with the Gaussian: C-infinity, erf form)."""
+    def g(v):
+        z = v / sigma
+        return v * 0.5 * (1.0 + math.erf(z / math.sqrt(2.0))) + sigma * math.exp(-0.5 * z * z) / math.sqrt(2.0 * math.pi)
+    return (g(u) - g(u - length)) / length
+
+
+def iso3888_1(vehicle_width=1.85, x_start=20.0, lead_out=15.0, corner_sigma=3.0, spacing=SPACING):
     """ISO 3888-1 centre line (SPEC D10): sections 15 / 30 / 25 / 25 / 15 m plus an exit.
 
-    The side-lane centre is offset by 3.5 + 0.05 w; both transitions are C3 (lti.smooth_transition).
-    Returns (Road, cones) where cones lists (x_from, x_to, y_centre, width) per lane.
+    The lane centres are joined by straight lines across the 30 m and 25 m gaps and the
+    corners are rounded with a Gaussian of width corner_sigma (C-infinity, SPEC H1). The
+    side-lane centre is offset by 3.5 + 0.05 w. Returns (Road, cones) where cones lists
+    (x_from, x_to, y_centre, width) per lane.
     """
     w = vehicle_width
     offset = 3.5 + 0.05 * w
@@ -84,9 +94,8 @@ def iso3888_1(vehicle_width=1.85, x_start=20.0, lead_out=15.0, spacing=SPACING):
     x0 = x_start
     x_end = x0 + s1 + s2 + s3 + s4 + s5 + lead_out
     x = np.arange(0.0, x_end + spacing / 2, spacing)
-    up = np.array([smooth_transition((xi - (x0 + s1)) / s2) for xi in x])
-    down = np.array([smooth_transition((xi - (x0 + s1 + s2 + s3)) / s4) for xi in x])
-    y = offset * (up - down)
+    y = np.array([offset * (blended_ramp(xi - (x0 + s1), s2, corner_sigma)
+                            - blended_ramp(xi - (x0 + s1 + s2 + s3), s4, corner_sigma)) for xi in x])
     cones = [(x0, x0 + s1, 0.0, 1.1 * w + 0.25),
              (x0 + s1 + s2, x0 + s1 + s2 + s3, offset, 1.2 * w + 0.25),
              (x0 + s1 + s2 + s3 + s4, x0 + s1 + s2 + s3 + s4 + s5, 0.0, 1.3 * w + 0.25)]
