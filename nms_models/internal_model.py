@@ -18,6 +18,7 @@ copy's arm angle and rate are the expected hand position (the moving reference,
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import matrix_balance
 
 from .lti import LinearSystem
 from .nms import arm_system
@@ -86,4 +87,8 @@ def full_inverse_model(G: LinearSystem, f_cut: float) -> LinearSystem:
     B_cl = B * g
     C_out = np.vstack([-K, G.C[2], G.C[3], G.C[0], G.C[1], G.C[4]])
     D_out = np.zeros((6, 1)); D_out[0, 0] = g
-    return LinearSystem(A_cl, B_cl, C_out, D_out)
+    # The feedback row reaches ~1e11 (condition ~1e11): rescale the states by powers of two
+    # (an exact similarity transform) to a condition of ~1e3 before anyone discretises it.
+    scale, _ = matrix_balance(A_cl, permute=False, separate=True)[1]
+    return LinearSystem(A_cl * (1.0 / scale)[:, None] * scale[None, :], B_cl / scale[:, None],
+                        C_out * scale[None, :], D_out)

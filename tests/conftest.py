@@ -1,0 +1,40 @@
+"""Shared fixtures: the three FMUs are built once per test session into a temporary folder."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory) -> Path:
+    import build_fmus
+    out = tmp_path_factory.mktemp("fmus")
+    build_fmus.build(out)
+    return out
+
+
+@pytest.fixture(scope="session")
+def run_scenario(fmu_dir, tmp_path_factory):
+    """run_scenario(name, **overrides) -> (summary, results table); cached per arguments."""
+    from cosim import runner, scenario
+    from cosim.observers import Recorder  # noqa: F401  (results are read back from CSV)
+    import numpy as np
+    cache = {}
+
+    def run(name, step=None, sets=(), output_interval=None, vehicle_file=None):
+        key = (name, step, tuple(sets), output_interval, vehicle_file)
+        if key not in cache:
+            sc = scenario.load(name)
+            scenario.apply_overrides(sc, list(sets))
+            out = tmp_path_factory.mktemp(name)
+            summary = runner.run(sc, out, step=step, fmu_dir=fmu_dir, plots=False,
+                                 output_interval=output_interval, vehicle_file=vehicle_file)
+            data = np.genfromtxt(out / "results.csv", delimiter=",", names=True, deletechars="")
+            cache[key] = (summary, {n: data[n] for n in data.dtype.names}, out)
+        return cache[key]
+    return run
