@@ -36,11 +36,10 @@ class RunResult:
 
 class Execution:
     def __init__(self, system: SystemStructure, step: float, duration: float,
-                 manipulators=(), output_interval: float | None = None, where: str = "scenario"):
+                 manipulators=(), output_interval: float | None = None):
         self.system, self.h, self.duration = system, step, duration
         self.manipulators = list(manipulators)
         self.every = max(1, int(round((output_interval or step) / step)))
-        self.where = where
         self.slaves = {name: Slave(name, inst.fmu, inst.where) for name, inst in system.instances.items()}
         self._check_ports()
 
@@ -52,6 +51,21 @@ class Execution:
             self._resolve(*c.target, ("input",))
         for m in self.manipulators:
             self._resolve(m.instance, m.port, ("input",))
+
+    def check_start_values(self, start_values: dict):
+        """Every start value names a parameter or input of its FMU and fits its type."""
+        for inst_name, values in start_values.items():
+            slave, where = self.slaves[inst_name], self.system.instances[inst_name].where
+            for name, value in values.items():
+                v = slave.variable(name, ("parameter", "input"), where, f"{inst_name}.{name}")
+                ok = {"Real": isinstance(value, (int, float)) and not isinstance(value, bool),
+                      "Integer": isinstance(value, int) and not isinstance(value, bool),
+                      "Enumeration": isinstance(value, int) and not isinstance(value, bool),
+                      "Boolean": isinstance(value, bool),
+                      "String": isinstance(value, str)}.get(v.type, True)
+                if not ok:
+                    raise UserError(where, f"{inst_name}.{name}", f"{value!r} is not a {v.type}",
+                                    f"give a {v.type} value (FMU variable of {slave.path.name})")
 
     def _resolve(self, inst_name, canonical, causality):
         inst = self.system.instances[inst_name]

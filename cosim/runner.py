@@ -29,6 +29,7 @@ def run(sc: Scenario, out: Path, step=None, fmu_dir: Path = DEFAULT_FMU_DIR, veh
     system, params, manipulators = build_system(sc, Path(fmu_dir), vehicle)
     road, cones = scenario_road(sc, params["driver"])
     execution = Execution(system, h, sc.duration, manipulators, output_interval or sc.output_interval)
+    execution.check_start_values(params)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     columns, _ = execution.recorded_columns()

@@ -209,14 +209,15 @@ def apply_overrides(sc: Scenario, sets: list[str]):
         set_parameter(sc, inst, key, value, "--set", lhs.strip())
 
 
-def check_step(sc: Scenario, step: float | None, where: str = "--step"):
+def check_step(sc: Scenario, step: float | None):
     h = sc.step if step is None else step
+    where, field = ("--step", "step") if step is not None else (str(sc.file), "scenario.step")
     if not h > 0:
-        raise UserError(where, "step", f"macro step must be > 0 s, got {h:g}", "give e.g. --step 0.001")
+        raise UserError(where, field, f"macro step must be > 0 s, got {h:g}", "give e.g. a step of 0.001 s")
     if h > MAX_STABLE_STEP + 1e-12:
-        raise UserError(where, "step", f"macro step {h:g} s exceeds the largest stable step "
+        raise UserError(where, field, f"macro step {h:g} s exceeds the largest stable step "
                         f"{MAX_STABLE_STEP:g} s of this system (SPEC H3, docs/numerics.md)",
-                        f"use --step <= {MAX_STABLE_STEP:g}")
+                        f"use a step <= {MAX_STABLE_STEP:g} s")
     if sc.output_interval < h - 1e-12:
         raise UserError(str(sc.file), "scenario.output_interval", f"{sc.output_interval:g} s is shorter "
                         f"than the macro step {h:g} s", "give an output interval >= the step")

@@ -1,0 +1,127 @@
+"""The cosim command line: outputs of a run, and bad input as one clear line (issue 2)."""
+import json
+
+import pytest
+
+from cosim.cli import main
+
+GOOD = '''[scenario]
+name = "custom"
+description = "a user scenario"
+thesis = "6.2"
+duration = 0.3
+road = "straight"
+'''
+
+
+def run_cli(capsys, *args):
+    code = main(list(args))
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def write(tmp_path, text, name="user.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def assert_one_line_error(code, err, *fragments):
+    assert code != 0
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    for fragment in fragments:
+        assert fragment in lines[0], lines[0]
+
+
+def test_run_writes_results_summary_and_plots(capsys, tmp_path, fmu_dir):
+    out = tmp_path / "out"
+    code, stdout, _ = run_cli(capsys, "run", "lane_keeping_relaxed", "--out", str(out), "--fmus", str(fmu_dir),
+                              "--set", "driver.u_cc=0.5")
+    assert code == 0
+    header = (out / "results.csv").read_text().splitlines()[0].split(",")
+    assert header[0] == "time"
+    assert {"driver.T_hand", "steering.sw_angle", "vehicle.Y", "vehicle.ay"} <= set(header)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"] == "lane_keeping_relaxed" and summary["status"] == "ok"
+    for key in ("max_abs_lateral_error_m", "max_abs_ay_g", "max_abs_T_hand_Nm", "final_sw_angle_rad",
+                "J_P", "J_MW", "J_PW", "limiter_clipped_samples"):
+        assert key in summary["metrics"]
+    for png in ("path.png", "steering_angle.png", "torques.png", "lateral_acceleration.png"):
+        assert (out / png).stat().st_size > 1000
+
+
+def test_set_changes_the_run(capsys, tmp_path, fmu_dir):
+    drift = []
+    for u_cc in ("0.0", "1.0"):
+        out = tmp_path / u_cc
+        run_cli(capsys, "run", "lane_keeping_relaxed", "--out", str(out), "--fmus", str(fmu_dir),
+                "--no-plots", "--set", f"driver.u_cc={u_cc}")
+        drift.append(json.loads((out / "summary.json").read_text())["metrics"]["max_abs_lateral_error_m"])
+    assert drift[1] < drift[0] / 3
+
+
+def test_list_names_every_scenario(capsys):
+    code, out, _ = run_cli(capsys, "list")
+    assert code == 0
+    for name in ("ff_step", "ff_step_original", "rack_force", "rack_force_inertia_only", "rack_force_intrinsic",
+                 "rack_force_reflexes", "lissajous_80", "dlc_80", "dlc_20", "dlc_80_high_gain",
+                 "lane_keeping_preview_only", "lane_keeping_relaxed", "lane_keeping_cocontracted", "hf_8Hz"):
+        assert name in out
+
+
+@pytest.mark.parametrize("text, fragments", [
+    (GOOD + "duration = [\n", ("user.toml", "TOML", "malformed")),
+    (GOOD + "colour = 3\n", ("user.toml", "scenario.colour", "unknown key")),
+    (GOOD.replace("duration = 0.3", 'duration = "long"'), ("user.toml", "scenario.duration", "expected float")),
+    (GOOD + "[vehicle]\nm = -1700.0\n", ("user.toml", "vehicle.m", "> 0")),
+    (GOOD + "[vehicle]\nvx = 0.0\n", ("user.toml", "vehicle.vx", "> 0")),
+    (GOOD.replace("duration = 0.3", "duration = 0.3\nstep = -0.001"), ("scenario.step", "> 0")),
+    (GOOD + "[driver]\nu_cx = 0.5\n", ("user.toml", "driver.u_cx", "no variable", "u_cc")),
+    (GOOD + "[driver]\nu_cc = \"high\"\n", ("user.toml", "driver.u_cc", "not a Real")),
+    (GOOD + "[[input]]\ntarget = \"steering.F_rack_dist\"\nshape = \"pulse\"\nstart = 1.0\n",
+     ("user.toml", "input[0].duration", "missing")),
+    (GOOD + "[[input]]\ntarget = \"steering.T_column\"\nshape = \"constant\"\namplitude = 1.0\n",
+     ("user.toml", "steering.T_column", "causality")),
+    (GOOD.replace('road = "straight"', 'road = "nowhere.csv"'), ("user.toml", "scenario.road", "not found")),
+])
+def test_bad_scenario_is_one_line_naming_file_field_and_fix(capsys, tmp_path, fmu_dir, text, fragments):
+    path = write(tmp_path, text)
+    code, _, err = run_cli(capsys, "run", str(path), "--out", str(tmp_path / "o"), "--fmus", str(fmu_dir))
+    assert_one_line_error(code, err, *fragments)
+    assert "fix:" in err
+
+
+@pytest.mark.parametrize("args, fragments", [
+    (["--step", "-0.001"], ("--step", "> 0")),
+    (["--step", "0.02"], ("--step", "largest stable step")),
+    (["--set", "driver.u_cc"], ("--set", "INSTANCE.PARAM=VALUE")),
+    (["--set", "vehicle.m=-3"], ("--set", "vehicle.m", "> 0")),
+])
+def test_bad_command_line_is_one_line(capsys, tmp_path, fmu_dir, args, fragments):
+    code, _, err = run_cli(capsys, "run", "dlc_80", "--out", str(tmp_path / "o"), "--fmus", str(fmu_dir), *args)
+    assert_one_line_error(code, err, *fragments)
+
+
+def test_missing_fmu_is_one_line(capsys, tmp_path):
+    code, _, err = run_cli(capsys, "run", "dlc_80", "--out", str(tmp_path / "o"), "--fmus", str(tmp_path))
+    assert_one_line_error(code, err, "FMU not found", "cosim build")
+
+
+def test_unknown_scenario_is_one_line(capsys, tmp_path):
+    code, _, err = run_cli(capsys, "run", "dlc_81", "--out", str(tmp_path / "o"))
+    assert_one_line_error(code, err, "dlc_81", "not found")
+
+
+def test_diverging_run_is_uncontrollable_and_keeps_its_results(capsys, tmp_path, fmu_dir):
+    out = tmp_path / "div"
+    code, _, err = run_cli(capsys, "run", "rack_force_inertia_only", "--out", str(out), "--fmus", str(fmu_dir),
+                           "--no-plots")
+    assert code != 0 and "uncontrollable" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "uncontrollable" and summary["partial"] is True
+    rows = (out / "results.csv").read_text().splitlines()
+    assert len(rows) > 500                                    # every sample up to the divergence
+    assert float(rows[-1].split(",")[0]) == pytest.approx(summary["t_end"], abs=0.011)
+    assert "J_P" not in summary["metrics"]                    # SPEC D9: no cost for such a run
