@@ -89,9 +89,23 @@ def _unit_defs_position(root) -> int:
 
 
 def build(out: Path = DEFAULT_OUT) -> list[Path]:
+    """Build the FMUs into out. pythonfmu imports the wrappers to write the model description;
+    those build-time imports are removed again, so that an FMU later loaded in this process
+    runs the code packed in its resources, not the build's."""
+    saved_path, saved_modules = list(sys.path), set(sys.modules)
+    try:
+        return _build(Path(out).resolve())
+    finally:
+        sys.path[:] = saved_path
+        tag = source_hash()
+        for name in set(sys.modules) - saved_modules:
+            if tag in name:
+                del sys.modules[name]
+
+
+def _build(out: Path) -> list[Path]:
     from pythonfmu.builder import FmuBuilder
     sys.path.insert(0, str(ROOT))
-    out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
     tag = source_hash()
     package = f"_nmsfmu_{tag}"

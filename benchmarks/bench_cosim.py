@@ -264,6 +264,7 @@ def breakdown(stats: pstats.Stats, targets: dict):
     found["set_real"] = cum(lambda k: k[2] == "set_real")
     found["setup"] = cum(lambda k: k[2] in ("instantiate", "initialise") and
                          k[0].endswith(os.path.join("cosim", "slave.py")))
+    found["teardown"] = cum(lambda k: k[2] == "close" and k[0].endswith(os.path.join("cosim", "slave.py")))
     return total, run_self, found
 
 
@@ -338,13 +339,17 @@ def main(argv=None):
           f"(loop only {(med['ours'] - med['ours0']) / (med['thin'] - med['thin0']):.2f})")
     print(f"  reference / ours         {med['ref'] / med['ours']:6.2f}")
     print(f"  runner.run / Execution   {med['runner'] / med['ours']:6.2f}")
+    body = med["ours"] - med["floor"]
+    print(f"  unprofiled split: ours - floor = {body:.3f} s in the do_step bodies (physics + wrapper "
+          f"glue), {100 * body / med['ours']:.0f} % of ours; the floor's {100 * med['floor'] / med['ours']:.0f} % "
+          "is FMI calls + master loop + set-up")
     print()
     print(f"where the time goes (cProfile of one dlc_80 Execution.run, status {result.status}; "
           f"profiled {total:.3f} s vs {med['ours']:.3f} s unprofiled: cProfile inflates the Python parts):")
 
     def line(label, secs, calls=None, indent=2):
         c = f"{calls:8d} calls" if calls is not None else ""
-        print(f"{' ' * indent}{label:<{44 - indent}s}{100 * secs / total:6.1f} %  {secs:7.3f} s  {c}")
+        print(f"{' ' * indent}{label:<{50 - indent}s}{100 * secs / total:6.1f} %  {secs:7.3f} s  {c}")
 
     wrappers = sum(found[f"{m}.do_step"][0] for m, *_ in MODELS.values())
     steppers = sum(found[f"{s}.step"][0] for *_, s in MODELS.values())
@@ -361,6 +366,7 @@ def main(argv=None):
     remainder = total - wrappers - accessors
     line("remainder (FMI/ctypes + master loop)", remainder)
     line("of which set-up (Slave.instantiate/initialise)", found["setup"][0], indent=4)
+    line("of which tear-down (Slave.close, not in wall)", found["teardown"][0], indent=4)
     line("of which Execution.run self time", run_self, indent=4)
     missing = [k for k, v in found.items() if v[1] == 0]
     if missing:

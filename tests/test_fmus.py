@@ -61,3 +61,13 @@ def test_each_build_bundles_its_core_under_a_build_unique_name(fmu_dir):
         assert len(pkgs) == 1
         names |= pkgs
     assert len(names) == 1                             # one build: one shared, identical core
+
+
+def test_fmus_in_a_run_execute_their_packed_code(run_scenario):
+    """The build imports the wrappers to write the model description; those imports must not
+    leak, or in-process runs (like these tests) would exercise the build's code, not the FMU's."""
+    import sys
+    run_scenario("ff_step")
+    bundled = [m for name, m in sys.modules.items() if name.startswith("_nmsfmu_") and getattr(m, "__file__", None)]
+    assert bundled
+    assert all("/resources/" in m.__file__ for m in bundled)
