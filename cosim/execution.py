@@ -13,7 +13,7 @@ from fmpy.fmi2 import fmi2Real
 
 from .errors import RunDiverged, UserError
 from .slave import Slave
-from .system import SystemStructure
+from .system import VEHICLE_INPUTS, VEHICLE_OUTPUTS, SystemStructure
 
 
 class FmuCallFailed(Exception):
@@ -51,6 +51,10 @@ class Execution:
             self._resolve(*c.target, ("input",))
         for m in self.manipulators:
             self._resolve(m.instance, m.port, ("input",))
+        for canonical in VEHICLE_INPUTS:        # the recorder, metrics and plots use them all
+            self._resolve("vehicle", canonical, ("input",))
+        for canonical in VEHICLE_OUTPUTS:
+            self._resolve("vehicle", canonical, ("output",))
 
     def check_start_values(self, start_values: dict):
         """Every start value names a parameter or input of its FMU and fits its type."""
@@ -70,8 +74,7 @@ class Execution:
     def _resolve(self, inst_name, canonical, causality):
         inst = self.system.instances[inst_name]
         port = inst.port(canonical)
-        field = f"{inst_name}.{canonical}" if port.variable == canonical else \
-            f"{inst_name}.ports.{canonical}"
+        field = f"{inst_name}.ports.{canonical}" if inst.ports else f"{inst_name}.{canonical}"
         self.slaves[inst_name].variable(port.variable, causality, inst.where, field)
         return port
 

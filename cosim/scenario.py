@@ -275,6 +275,11 @@ def build_system(sc: Scenario, fmu_dir: Path, vehicle: Instance | None = None):
     instances = {name: Instance(name, fmu_dir / FMU_OF[name], params[name], {}, str(sc.file))
                  for name in INSTANCES}
     if vehicle is not None:
+        if sc.parameters["vehicle"]:
+            raise UserError(str(sc.file), "vehicle", f"sets {', '.join(sorted(sc.parameters['vehicle']))} "
+                            f"for VehicleBicycle, which --vehicle {vehicle.where} replaces",
+                            f"set your FMU's parameters in [vehicle.parameters] of {vehicle.where} "
+                            "(and driver.im_* for the driver's belief), or drop [vehicle] / --set vehicle.*")
         instances["vehicle"] = vehicle
         params["vehicle"] = vehicle.parameters
     e = float(params["steering"].get("e", P.STEERING["e"].value))

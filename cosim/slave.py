@@ -12,6 +12,19 @@ from fmpy.fmi2 import defaultCallbacks
 
 from .errors import UserError
 
+_SLAVES_BY_INSTANCE: dict[str, "Slave"] = {}
+
+
+def _route_log(env, instance, status, category, message):
+    """One logger for all instances (fmpy's formatting proxy keeps a single Python logger):
+    messages of warning level and worse go to the slave that sent them."""
+    slave = _SLAVES_BY_INSTANCE.get(instance.decode("utf-8", "replace") if instance else "")
+    if slave is not None and status >= 2:
+        slave.messages.append(message.decode("utf-8", "replace") if message else "")
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_route_log)
+
 
 class Slave:
     """Parses the model description once; value references and types by variable name."""
@@ -60,14 +73,16 @@ class Slave:
                              modelIdentifier=self.md.coSimulation.modelIdentifier,
                              instanceName=self.name)
         self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+        self.callbacks.logger = _LOGGER
         self.callbacks.allocateMemory = defaultCallbacks.allocateMemory
         self.callbacks.freeMemory = defaultCallbacks.freeMemory
+        try:   # formats the variadic arguments of C FMUs' messages
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(self.callbacks))
+        except (ImportError, OSError, AttributeError):
+            pass
+        _SLAVES_BY_INSTANCE[self.name] = self
         self.fmu.instantiate(callbacks=self.callbacks, loggingOn=False)
-
-    def _log(self, env, instance, status, category, message):
-        if status >= 2:   # warning and worse
-            self.messages.append(message.decode("utf-8", "replace") if message else "")
 
     def set_start_values(self, values: dict, where: str):
         for name, value in values.items():
@@ -112,6 +127,8 @@ class Slave:
             except Exception:
                 pass
             self.fmu = None
+        if _SLAVES_BY_INSTANCE.get(self.name) is self:
+            del _SLAVES_BY_INSTANCE[self.name]
         if self._unzipdir:
             shutil.rmtree(self._unzipdir, ignore_errors=True)
             self._unzipdir = None

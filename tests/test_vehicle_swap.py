@@ -103,7 +103,9 @@ def test_dlc_completes_with_a_c_vehicle_fmu(c_vehicle, fmu_dir, tmp_path_factory
     dy = float(np.max(np.abs(c["vehicle.Y"] - ours["vehicle.Y"])))
     # Same linear bicycle physics and parameters; CBicycle holds its inputs over a macro step,
     # ours extrapolates them linearly. Measured (step 1 ms, 701 samples): max |dY| = 1.176e-3 m
-    # (max |dX| = 1.2e-4 m, max |dpsi| = 3.4e-4 rad). Bound = 3 mm, about 2.6x the measurement.
+    # (max |dX| = 1.2e-4 m, max |dpsi| = 3.4e-4 rad); it scales with the step (0.59 mm at
+    # 0.5 ms, 2.34 mm at 2 ms), as a hold-vs-extrapolation difference does.
+    # Bound = 3 mm, about 2.6x the measurement.
     assert dy < 3e-3, f"max |Y_C - Y_ours| = {dy:.3e} m"
 
 
@@ -193,3 +195,20 @@ def test_error_malformed_toml(fmu_dir, tmp_path, capsys):
     mapping.write_text('[vehicle]\nfmu = "CBicycle.fmu"\n[vehicle.ports\nY = "pos_y"\n')
     line = _cli_error(capsys, mapping, fmu_dir, tmp_path / "out", "TOML")
     assert "line 3" in line
+
+
+@pytest.mark.parametrize("port", ["ay", "alpha_front", "F_dist_front"])
+def test_error_unconnected_port_to_unknown_variable(port, c_vehicle, fmu_dir, tmp_path, capsys):
+    _, fmu, _ = c_vehicle
+    mapping = _write_mapping(tmp_path, fmu, {**C_PORTS, port: "no_such_var"})
+    _cli_error(capsys, mapping, fmu_dir, tmp_path / "out", f"vehicle.ports.{port}")
+
+
+def test_scenario_vehicle_parameters_do_not_silently_vanish_with_a_swap(c_vehicle, fmu_dir, tmp_path, capsys):
+    """dlc_20 sets vx for our bicycle: with --vehicle that must be an error, not a 80 km/h run."""
+    _, _, mapping = c_vehicle
+    code = cli.main(["run", "dlc_20", "--vehicle", str(mapping), "--fmus", str(fmu_dir),
+                 "--out", str(tmp_path / "out"), "--no-plots"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert "dlc_20.toml" in err[0] and "vx" in err[0] and "[vehicle.parameters]" in err[0]
