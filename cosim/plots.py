@@ -1,4 +1,5 @@
-"""PNG plots of a run: path vs road, desired vs actual steering angle, torques, lateral acceleration."""
+"""PNG plots of a run: path vs road, desired vs actual steering angle, torques, torque vs angle
+(the steering feel, thesis Fig. 16) and lateral acceleration."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -47,6 +48,13 @@ def plot_run(data: dict, road, cones, title: str, out: Path) -> list[Path]:
     ax.set(xlabel="time [s]", ylabel="torque [N m]", title=f"{title}: driver torques")
     ax.legend(loc="best", ncol=3, fontsize=8); ax.grid(alpha=.3)
     files.append(out / "torques.png"); _save(fig, files[-1])
+
+    fig, ax = plt.subplots(figsize=(5.5, 4.5))          # thesis Fig. 16: the steering feel
+    ax.plot(data["steering.sw_angle"], data["driver.T_hand"], "b-", lw=1)
+    ax.set(xlabel="steering-wheel angle [rad]", ylabel="hand torque [N m]",
+           title=f"{title}: torque vs angle")
+    ax.grid(alpha=.3)
+    files.append(out / "steering_feel.png"); _save(fig, files[-1])
 
     fig, ax = plt.subplots(figsize=(9, 3.6))
     ax.plot(t, data["vehicle.ay"] / G, "g-")

@@ -48,7 +48,7 @@ def test_run_writes_results_summary_and_plots(capsys, tmp_path, fmu_dir):
     for key in ("max_abs_lateral_error_m", "max_abs_ay_g", "max_abs_T_hand_Nm", "final_sw_angle_rad",
                 "J_P", "J_MW", "J_PW", "limiter_clipped_samples"):
         assert key in summary["metrics"]
-    for png in ("path.png", "steering_angle.png", "torques.png", "lateral_acceleration.png"):
+    for png in ("path.png", "steering_angle.png", "torques.png", "steering_feel.png", "lateral_acceleration.png"):
         assert (out / png).stat().st_size > 1000
 
 

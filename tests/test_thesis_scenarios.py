@@ -67,6 +67,11 @@ def test_lissajous_torque_amplitude_at_150_deg(run_scenario):
     # the imposed 150 deg pass the Erlang visual lag: |1 / (1 + j w tau / 6)^6| at 0.5 Hz
     lag = abs(1.0 / (1.0 + 1j * np.pi * 0.16 / 6) ** 6)
     assert m["sw_angle_amplitude_rad"] == pytest.approx(np.radians(150) * lag, rel=0.01)
+    # closed form: the dynamic stiffness of steering + vehicle at 0.5 Hz, T / th = 1 / G(j w)
+    A, B = steering_with_vehicle()
+    Z = 1.0 / np.linalg.solve(1j * np.pi * np.eye(6) - A, B)[0]
+    assert m["T_hand_amplitude_Nm"] == pytest.approx(abs(Z) * m["sw_angle_amplitude_rad"], rel=0.01)
+    assert Z.real < 0       # inertia-dominated at 0.5 Hz: J_s w^2 = 1.58 > 0.93 Nm/rad (docs/results.md)
 
 
 def test_double_lane_change_at_80_kmh_stays_realistic(run_scenario):
