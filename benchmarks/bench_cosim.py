@@ -372,7 +372,7 @@ def main(argv=None):
     if missing:
         print(f"  WARNING: not found in the profile: {', '.join(missing)}")
     print()
-    print(f"top self time in the profiled run:")
+    print("top self time in the profiled run:")
     top = sorted(stats.stats.items(), key=lambda kv: kv[1][2], reverse=True)[:8]
     for (f, l, name), (_, nc, tt, ct, _) in top:
         where = f"{os.path.basename(f)}:{l}({name})" if l else name

@@ -9,8 +9,6 @@ from __future__ import annotations
 import time as wallclock
 from dataclasses import dataclass
 
-from fmpy.fmi2 import fmi2Real
-
 from .errors import RunDiverged, UserError
 from .slave import Slave
 from .system import VEHICLE_INPUTS, VEHICLE_OUTPUTS, SystemStructure
@@ -18,6 +16,11 @@ from .system import VEHICLE_INPUTS, VEHICLE_OUTPUTS, SystemStructure
 
 class FmuCallFailed(Exception):
     """An FMI call returned fmi2Error or worse."""
+
+
+def _affine(expr: str, factor: float, offset: float) -> str:
+    out = expr if factor == 1.0 else f"{factor!r} * {expr}"
+    return out if offset == 0.0 else f"({out} + {offset!r})"
 
 
 def _raw(fmu, name):
@@ -93,37 +96,66 @@ class Execution:
             plan[name] = (outs, factors, offsets)
         return columns, plan
 
-    def _links(self):
-        """Per target slave: input buffers and (source buffer, index, factor, offset) links."""
-        reads = {}            # slave -> list of fmu output names
+    def _compile_exchange(self):
+        """exchange(t): read every connected output, write every connected or manipulated input.
+
+        Generated once per run as straight-line code (one statement per input, the linear
+        transformation folded into constants): the exchange is most of the master's own time
+        per macro step, and a loop over link tuples costs twice as much.
+        """
+        env, lines = {"FmuCallFailed": FmuCallFailed}, ["def exchange(t):"]
+        sources = {}                                   # (slave, fmu output) -> expression
         for c in self.system.connections:
-            port = self.system.instances[c.source[0]].port(c.source[1])
-            names = reads.setdefault(c.source[0], [])
-            if port.variable not in names:
-                names.append(port.variable)
-        read_io = {s: self.slaves[s].real_io(names) for s, names in reads.items()}
-        targets = {}          # slave -> {fmu input: [links]}
+            sources.setdefault(c.source[0], [])
+            var = self.system.instances[c.source[0]].port(c.source[1]).variable
+            if var not in sources[c.source[0]]:
+                sources[c.source[0]].append(var)
+        for i, (name, names) in enumerate(sources.items()):
+            fmu = self.slaves[name].fmu
+            env[f"get{i}"], env[f"c{i}"] = _raw(fmu, "fmi2GetReal"), fmu.component
+            env[f"vr{i}"], env[f"b{i}"], n = self.slaves[name].real_io(names)
+            lines.append(f"    if get{i}(c{i}, vr{i}, {n}, b{i}) > 1: raise FmuCallFailed('{name}: fmi2GetReal')")
+        terms = {}                                     # (slave, fmu input) -> [expression]
+        src_index = {s: {v: i for i, v in enumerate(vs)} for s, vs in sources.items()}
+        src_buf = {s: f"b{i}" for i, s in enumerate(sources)}
         for c in self.system.connections:
             sp = self.system.instances[c.source[0]].port(c.source[1])
             tp = self.system.instances[c.target[0]].port(c.target[1])
-            idx = reads[c.source[0]].index(sp.variable)
-            link = (read_io[c.source[0]][1], idx, tp.factor * sp.factor, tp.factor * sp.offset + tp.offset)
-            targets.setdefault(c.target[0], {}).setdefault(tp.variable, []).append(link)
-        manip = {}
-        for m in self.manipulators:
+            a, b = tp.factor * sp.factor, tp.factor * sp.offset + tp.offset
+            ref = f"{src_buf[c.source[0]]}[{src_index[c.source[0]][sp.variable]}]"
+            terms.setdefault((c.target[0], tp.variable), []).append(_affine(ref, a, b))
+        for j, m in enumerate(self.manipulators):
             tp = self.system.instances[m.instance].port(m.port)
-            targets.setdefault(m.instance, {}).setdefault(tp.variable, [])
-            manip.setdefault((m.instance, tp.variable), []).append((m, tp.factor, tp.offset))
-        write_io = []
-        for s, inputs in targets.items():
-            names = list(inputs)
-            vrs, buf, n = self.slaves[s].real_io(names)
-            links = [inputs[x] for x in names]
-            manips = [manip.get((s, x), []) for x in names]
-            write_io.append((self.slaves[s].fmu, vrs, buf, n, links, manips))
-        return [(_raw(self.slaves[s].fmu, "fmi2GetReal"), self.slaves[s].fmu.component, *io)
-                for s, io in read_io.items()], \
-            [(_raw(fmu, "fmi2SetReal"), fmu.component, *rest) for fmu, *rest in write_io]
+            env[f"m{j}"] = m.value
+            terms.setdefault((m.instance, tp.variable), []).append(_affine(f"m{j}(t)", tp.factor, tp.offset))
+        targets = {}
+        for (name, var), expr in terms.items():
+            targets.setdefault(name, []).append((var, " + ".join(expr)))
+        for i, (name, items) in enumerate(targets.items()):
+            fmu = self.slaves[name].fmu
+            env[f"set{i}"], env[f"d{i}"] = _raw(fmu, "fmi2SetReal"), fmu.component
+            env[f"wr{i}"], env[f"w{i}"], n = self.slaves[name].real_io([var for var, _ in items])
+            lines += [f"    w{i}[{k}] = {expr}" for k, (_, expr) in enumerate(items)]
+            lines.append(f"    if set{i}(d{i}, wr{i}, {n}, w{i}) > 1: raise FmuCallFailed('{name}: fmi2SetReal')")
+        exec(compile("\n".join(lines), "<exchange>", "exec"), env)
+        return env["exchange"]
+
+    def _sampler(self):
+        """sample(): every output of every instance, canonical names' transformations applied."""
+        _, plan = self.recorded_columns()
+        io = []
+        for name, (outs, factors, offsets) in plan.items():
+            fmu = self.slaves[name].fmu
+            io.append((_raw(fmu, "fmi2GetReal"), fmu.component, *self.slaves[name].real_io(outs),
+                       tuple(zip(factors, offsets))))
+
+        def sample():
+            values = []
+            for get, comp, vrs, buf, n, transforms in io:
+                get(comp, vrs, n, buf)
+                values.extend([f * x + o for x, (f, o) in zip(buf, transforms)])
+            return values
+        return sample
 
     # -- the run ------------------------------------------------------------------------
     def run(self, start_values: dict, observers=(), record=None) -> RunResult:
@@ -132,38 +164,17 @@ class Execution:
         t0 = wallclock.perf_counter()
         k = 0
         try:
-            for name, slave in self.slaves.items():
+            for slave in self.slaves.values():
                 slave.instantiate()
             for name, slave in self.slaves.items():
                 slave.initialise(start_values.get(name, {}), self.system.instances[name].where)
-            reads, writes = self._links()
-            _, plan = self.recorded_columns()
-            rec_io = []
-            for name, (outs, factors, offsets) in plan.items():
-                fmu = self.slaves[name].fmu
-                rec_io.append((_raw(fmu, "fmi2GetReal"), fmu.component,
-                               *self.slaves[name].real_io(outs), factors, offsets))
+            exchange, sample = self._compile_exchange(), self._sampler()
             steppers = [(name, _raw(s.fmu, "fmi2DoStep"), s.fmu.component) for name, s in self.slaves.items()]
             for k in range(n_steps + 1):
                 t = k * h
-                for get, comp, vrs, buf, n in reads:
-                    if get(comp, vrs, n, buf) > 1:
-                        raise FmuCallFailed("fmi2GetReal")
-                for set_, comp, vrs, buf, n, links, manips in writes:
-                    for i in range(n):
-                        v = 0.0
-                        for src, j, a, b in links[i]:
-                            v += a * src[j] + b
-                        for m, a, b in manips[i]:
-                            v += a * m.value(t) + b
-                        buf[i] = v
-                    if set_(comp, vrs, n, buf) > 1:
-                        raise FmuCallFailed("fmi2SetReal")
+                exchange(t)
                 if k % self.every == 0:
-                    values = []
-                    for get, comp, vrs, buf, n, factors, offsets in rec_io:
-                        get(comp, vrs, n, buf)
-                        values.extend(f * x + o for x, f, o in zip(buf, factors, offsets))
+                    values = sample()
                     if record is not None:
                         record(t, values)
                     for obs in observers:

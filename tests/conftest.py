@@ -22,7 +22,6 @@ def fmu_dir(tmp_path_factory) -> Path:
 def run_scenario(fmu_dir, tmp_path_factory):
     """run_scenario(name, **overrides) -> (summary, results table); cached per arguments."""
     from cosim import runner, scenario
-    from cosim.observers import Recorder  # noqa: F401  (results are read back from CSV)
     import numpy as np
     cache = {}
 

@@ -1,5 +1,4 @@
 """Exact discretisation, delay lines and the smooth step."""
-import math
 
 import numpy as np
 import pytest

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from cosim import runner, scenario
+from cosim import scenario
 from cosim.reference import MonolithicReference
 
 pytestmark = pytest.mark.slow
