@@ -62,12 +62,15 @@ class MonolithicReference:
         self.steering = steering_system(**self.spar)
         self.inputs = self._inputs(sc)
         self.n_d = d.desired_path.n_states
+        n_p = d.perception.n_states if d.perception is not None else 0
         # state layout: vehicle 5 | steering 4 | desired path n_d | arm 4 | correction integral 1
+        #               | Smith perception n_p
         self.iv, self.is_ = slice(0, 5), slice(5, 9)
         self.id_ = slice(9, 9 + self.n_d)
         self.ia = slice(9 + self.n_d, 13 + self.n_d)
         self.ii = 13 + self.n_d
-        self.n = self.ii + 1
+        self.ip = slice(self.ii + 1, self.ii + 1 + n_p)
+        self.n = self.ii + 1 + n_p
         p = d.p
         delays = [p["tau_spin"], p["tau_corr"]] + ([p["tau_gto"]] if d.K_gto else []) + \
                  ([p["tau_visual"]] if d.visual_delay == "transport" else [])
@@ -101,7 +104,8 @@ class MonolithicReference:
             if t < 0.0:
                 x = self.history.x0
         xv, xs = x[self.iv], x[self.is_]
-        return d.preview.desired_sw_angle(xv[2], xv[3], xv[4], xv[0], xv[1], xs[0])
+        perceived = d.perception.C @ x[self.ip] if d.perception is not None else None
+        return d.desired_sw_angle(xv[2], xv[3], xv[4], xv[0], xv[1], xs[0], perceived)
 
     def _desired_outputs(self, t, x):
         dp = self.driver.desired_path
@@ -162,6 +166,10 @@ class MonolithicReference:
         arm = self.driver.arm
         dx[self.ia] = arm.A @ x[self.ia] + arm.B @ s["u_arm"] if self.driver.variant != "angle_servo" else 0.0
         dx[self.ii] = s["e_c"]
+        if self.driver.perception is not None:
+            xv = x[self.iv]
+            pose = np.array([xv[2], xv[3], xv[4], xv[0], xv[1], x[self.is_][0]])
+            dx[self.ip] = self.driver.perception.A @ x[self.ip] + self.driver.perception.B @ pose
         return dx
 
     # -- the run --------------------------------------------------------------------------------

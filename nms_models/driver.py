@@ -18,6 +18,8 @@ baseline: T_hand = expected hand torque + PD on the expected wheel angle).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import road as road_module
@@ -28,9 +30,50 @@ from .preview import PreviewController
 from .vehicle import BicycleVehicle
 
 VARIANTS = ("nms", "original", "preview_only", "angle_servo")
-VISUAL_DELAYS = ("erlang", "transport", "none")
+VISUAL_DELAYS = ("erlang", "smith", "transport", "none")
 DESIRED_SOURCES = ("preview", "input")
 DESIRED_OUTPUTS = ("theta_d", "T_ff", "th_ref", "w_ref", "th_sw_exp", "w_sw_exp", "T_hand_exp")
+
+
+def erlang_lag(n_signals: int, n_stages: int, tau: float) -> LinearSystem:
+    """n equal first-order stages with mean delay tau on each of n_signals (SPEC D5)."""
+    k = n_stages / tau
+    one = np.diag(np.full(n_stages, -k)) + np.diag(np.full(n_stages - 1, k), -1)
+    b = np.zeros((n_stages, 1)); b[0, 0] = k
+    c = np.zeros((1, n_stages)); c[0, -1] = 1.0
+    I = np.eye(n_signals)
+    return LinearSystem(np.kron(I, one), np.kron(I, b), np.kron(I, c), np.zeros((n_signals, n_signals)))
+
+
+def smith_perception(vehicle: BicycleVehicle, i_sw: float, n_stages: int, tau_visual: float,
+                     tau_proprio: float) -> LinearSystem:
+    """The Smith predictor's perception (SPEC D5): inputs [X, Y, psi, vy, r, sw_angle].
+
+    The pose is perceived through the Erlang visual lag E; the driver's own vehicle model
+    (local_motion_matrices), driven by the steering angle felt through a proprioceptive
+    Erlang lag, predicts what happened meanwhile: each perceived signal is corrected by
+    (1 - E) applied to the model's. Outputs [X_p, Y_p, psi_p, vy_p, r_p, d_vy, d_r, d_psi, d_y]:
+    the perceived pose and the model's motion over the lag (d_y lateral, in the perceived frame).
+    """
+    Em, Ep, Eq = erlang_lag(5, n_stages, tau_visual), erlang_lag(1, n_stages, tau_proprio), \
+        erlang_lag(4, n_stages, tau_visual)
+    Am, Bm = vehicle.local_motion_matrices()
+    n1, n2, n3, n4 = Em.n_states, Ep.n_states, 4, Eq.n_states
+    o2, o3, o4 = n1, n1 + n2, n1 + n2 + n3
+    n = o4 + n4
+    A = np.zeros((n, n)); B = np.zeros((n, 6))
+    A[:n1, :n1], B[:n1, :5] = Em.A, Em.B                  # perceived pose
+    A[o2:o3, o2:o3], B[o2:o3, 5:] = Ep.A, Ep.B            # felt steering angle
+    A[o3:o4, o3:o4] = Am                                  # the driver's vehicle model
+    A[o3:o4, o2:o3] = np.outer(Bm / i_sw, Ep.C[0])
+    A[o4:, o4:] = Eq.A                                    # its output through the same lag
+    A[o4:, o3:o4] = Eq.B
+    C = np.zeros((9, n))
+    C[:5, :n1] = Em.C
+    C[5:, o3:o4] = np.eye(4)
+    C[5:, o4:] -= Eq.C
+    C[8, o4:] += -vehicle.vx * tau_visual * Eq.C[2]       # lateral motion relative to the lagged heading
+    return LinearSystem(A, B, C, np.zeros((9, 6)))
 
 
 def erlang_then(system: LinearSystem | None, n_stages: int, tau: float, K_brain: float):
@@ -93,8 +136,16 @@ class NMSDriver:
         arm_params = {k: p[k] for k in ("J_arm", "K_cont", "B_cont", "f_act", "beta_act")}
         self.plant_model = arm_steering_vehicle(**arm_params, **internal)
         im = None if variant == "original" else full_inverse_model(self.plant_model, p["f_butterworth"])
-        n_stages = int(round(p["n_visual_stages"])) if visual_delay == "erlang" else 0
-        self.desired_path = erlang_then(im, n_stages, p["tau_visual"], p["K_brain_original"])
+        n_stages = int(round(p["n_visual_stages"]))
+        self.perception = None
+        if visual_delay == "smith" and desired_source == "preview":
+            # the delay sits on the perception; the command passes only the short felt lag
+            self.perception = smith_perception(BicycleVehicle(tyre_model="linear", **internal), internal["i_sw"],
+                                               n_stages, p["tau_visual"], p["tau_proprio"])
+            self.desired_path = erlang_then(im, n_stages, p["tau_proprio"], p["K_brain_original"])
+        else:
+            self.desired_path = erlang_then(im, n_stages if visual_delay == "erlang" else 0, p["tau_visual"],
+                                            p["K_brain_original"])
         self.arm = arm_system(**arm_params, K_int=self.K_int, B_int=self.B_int)
         self.preview = None
         if desired_source == "preview":
@@ -105,6 +156,17 @@ class NMSDriver:
                                              p["P_psi"], road)
 
     # -- algebraic pieces shared by the stepper and the monolithic reference ------------
+    def desired_sw_angle(self, X, Y, psi, vy, r, sw, perceived=None):
+        """Preview output p from the measured pose, or with the Smith predictor from the
+        perceived pose advanced by the model's motion over the visual lag."""
+        if self.perception is not None:
+            Xp, Yp, psi_p, vy_p, r_p, d_vy, d_r, d_psi, d_y = perceived
+            c, s = math.cos(psi_p), math.sin(psi_p)
+            d_x = self.preview.vx * self.p["tau_visual"]
+            X, Y = Xp + d_x * c - d_y * s, Yp + d_x * s + d_y * c
+            psi, vy, r = psi_p + d_psi, vy_p + d_vy, r_p + d_r
+        return self.preview.desired_sw_angle(X, Y, psi, vy, r, sw)
+
     def spindle_torque(self, e_th_delayed, e_w_delayed):
         return -(self.K_p * e_th_delayed + self.K_v * e_w_delayed)
 
@@ -153,6 +215,10 @@ class DriverStepper:
         self.xa = np.zeros(4)
         self.yd = (self.Cd @ self.zd).tolist()             # desired-path outputs at t_k
         self.visual = DelayLine(p["tau_visual"], h) if driver.visual_delay == "transport" else None
+        if driver.perception is not None:
+            self.perceive = RampHoldDiscretisation(driver.perception, h)
+            self.zp = np.zeros(driver.perception.n_states)
+            self.prev_pose = None
         self.spindle = DelayLine(p["tau_spin"], h)
         self.gto = DelayLine(p["tau_gto"], h) if driver.K_gto else None
         self.corr_e = DelayLine(p["tau_corr"], h)
@@ -169,7 +235,18 @@ class DriverStepper:
         d, h = self.d, self.h
         out = self.out
         # 1. the desired angle source, sampled at t_k
-        p_k = d.preview.desired_sw_angle(X, Y, psi, vy, r, sw) if d.preview else command
+        if d.perception is not None:
+            perceived = (d.perception.C @ self.zp).tolist()          # no feedthrough: states at t_k
+            pose = (X, Y, psi, vy, r, sw)
+            slope = (0.0,) * 6 if self.prev_pose is None else \
+                tuple((a - b) / h for a, b in zip(pose, self.prev_pose))
+            self.prev_pose = pose
+            self.zp = self.perceive.step(self.zp, pose, slope)
+            p_k = d.desired_sw_angle(X, Y, psi, vy, r, sw, perceived)
+        elif d.preview:
+            p_k = d.desired_sw_angle(X, Y, psi, vy, r, sw)
+        else:
+            p_k = command
         if self.visual is not None:
             self.visual.push(p_k)
             p0 = self.visual.now()

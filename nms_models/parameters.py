@@ -85,6 +85,8 @@ PREVIEW = {
     "P_psi": P(13.0, "rad/rad", "gain on the previewed yaw angle error", "section 6.1"),
     "tau_visual": P(0.16, "s", "visual (brain) processing delay, mean", "section 3, SPEC D5"),
     "n_visual_stages": P(6.0, "1", "first-order stages of the Erlang visual lag", "SPEC D5"),
+    "tau_proprio": P(0.0284, "s", "Smith predictor: proprioceptive lag of the steering angle driving the "
+                     "internal vehicle model, and the smoothing lag of the command", "SPEC D5"),
     "vehicle_width": P(1.85, "m", "vehicle width w for the ISO 3888-1 lanes", "SPEC D10"),
     "road_x_start": P(20.0, "m", "X at which the lane-change course begins", "our choice"),
 }

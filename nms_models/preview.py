@@ -15,21 +15,19 @@ from scipy.linalg import expm
 
 class PreviewController:
     def __init__(self, vehicle_model, i_sw, T_prev, P_y, P_psi, road):
-        A2, B2, _ = vehicle_model.lateral_matrices()
+        A, B = vehicle_model.local_motion_matrices()
         vx = vehicle_model.vx
-        # z = [vy, r, dpsi, y_local, delta]: dpsi' = r, y_local' = vx dpsi + vy, delta' = 0
-        M = np.zeros((5, 5))
-        M[:2, :2] = A2
-        M[:2, 4] = B2
-        M[2, 1] = 1.0
-        M[3, 0], M[3, 2] = 1.0, vx
+        M = np.zeros((5, 5))              # [vy, r, dpsi, y_local, delta] with delta held
+        M[:4, :4] = A
+        M[:4, 4] = B
         E = expm(M * T_prev)
         self._psi_row = (E[2, 0], E[2, 1], E[2, 4])
         self._y_row = (E[3, 0], E[3, 1], E[3, 4])
         self._x_ahead = vx * T_prev
-        self.i_sw, self.P_y, self.P_psi, self.road = i_sw, P_y, P_psi, road
+        self.i_sw, self.P_y, self.P_psi, self.road, self.vx = i_sw, P_y, P_psi, road, vx
 
     def predicted_pose(self, X, Y, psi, vy, r, sw_angle):
+        """Pose T_prev ahead (Fig. 7)."""
         delta = sw_angle / self.i_sw             # the driver's estimate of the road-wheel angle
         pr, yr = self._psi_row, self._y_row
         dpsi = pr[0] * vy + pr[1] * r + pr[2] * delta

@@ -88,6 +88,19 @@ class BicycleVehicle:
         alpha_f_row = np.array([-1.0 / vx, -a / vx])      # alpha_f = delta + row @ [vy, r]
         return A, B, alpha_f_row
 
+    def local_motion_matrices(self):
+        """Linear motion in a frame fixed to the vehicle at t = 0, z = [vy, r, dpsi, y_local],
+        driven by delta: eq. (12) plus dpsi' = r, y_local' = vx dpsi + vy (eq. 14 for a small
+        heading change). Used by the preview prediction and the Smith predictor."""
+        A2, B2, _ = self.lateral_matrices()
+        A = np.zeros((4, 4))
+        A[:2, :2] = A2
+        A[2, 1] = 1.0
+        A[3, 0], A[3, 2] = 1.0, self.vx
+        B = np.zeros(4)
+        B[:2] = B2
+        return A, B
+
     def steady_state_yaw_rate_gain(self):
         """r / delta in a steady turn: vx / (L + K vx^2), K = m (b C_r - a C_f) / (L C_f C_r)."""
         L = self.a + self.b

@@ -48,3 +48,15 @@ def test_no_macro_step_ripple_in_the_hand_torque(run_scenario, dlc_reference):
     assert np.max(np.abs(d2_cosim - d2_ref)) < 0.01 * np.max(np.abs(d2_ref))
     alternating = np.abs(np.mean(data["driver.T_hand"] * (-1.0) ** np.arange(len(d2_cosim) + 2)))
     assert alternating < 1e-4                 # Nyquist-rate component, Nm
+
+
+def test_smith_predictor_variant_matches_the_reference_at_1_ms(run_scenario, fmu_dir):
+    sets = ['driver.visual_delay="smith"']
+    sc = scenario.load("dlc_80")
+    scenario.apply_overrides(sc, sets)
+    _, params, _ = scenario.build_system(sc, fmu_dir)
+    _, data, _ = run_scenario("dlc_80", sets=tuple(sets))
+    ref = MonolithicReference(sc, params).run(sc.duration, data["time"])
+    assert np.max(np.abs(data["vehicle.Y"] - ref["vehicle.Y"])) < 0.01            # measured 0.28 mm
+    peak = np.max(np.abs(ref["driver.T_hand"]))
+    assert np.max(np.abs(data["driver.T_hand"] - ref["driver.T_hand"])) < 0.05 * peak   # measured 0.3 %

@@ -110,3 +110,24 @@ def test_8_Hz_disturbance_is_absorbed(run_scenario):
     summary, _, _ = run_scenario("hf_8Hz")
     assert summary["status"] == "ok"
     assert summary["metrics"]["max_abs_lateral_error_m"] < 0.05
+
+
+SMITH = ('driver.visual_delay="smith"',)
+
+
+def test_smith_predictor_lane_change_is_unclipped_and_tracks_as_well(run_scenario):
+    """SPEC D5's perception-delay variant: the pose is perceived 0.16 s late and the driver's
+    vehicle model fills in the gap; the command itself passes only the 28 ms felt lag."""
+    summary, _, _ = run_scenario("dlc_80", sets=SMITH)
+    m = summary["metrics"]
+    assert summary["status"] == "ok" and m["limiter_clipped_samples"] == 0
+    assert m["max_abs_lateral_error_m"] < run_scenario("dlc_80")[0]["metrics"]["max_abs_lateral_error_m"]
+
+
+def test_high_preview_gains_track_best_when_the_delay_is_compensated(run_scenario):
+    """Thesis Fig. 20: P_y = P_psi = 20 follows the road more closely than 1.6 / 13."""
+    high = run_scenario("dlc_80_high_gain", sets=SMITH)[0]
+    base = run_scenario("dlc_80", sets=SMITH)[0]
+    assert high["status"] == "ok" and high["metrics"]["limiter_clipped_samples"] == 0
+    assert high["metrics"]["J_P"] < 0.5 * base["metrics"]["J_P"]
+    assert high["metrics"]["max_abs_ay_g"] > base["metrics"]["max_abs_ay_g"]
