@@ -190,8 +190,10 @@ class Execution:
         except UserError:
             raise
         except Exception as err:            # an FMU refused a call: report its own message
-            culprit = next((s for s in self.slaves.values() if s.messages), None)
-            detail = f"{culprit.name}: {culprit.last_error()}" if culprit else str(err)
+            slaves = list(self.slaves.values())
+            culprit = next((s for s in slaves if any(st >= 3 for st, _ in s.messages)), None) or \
+                next((s for s in slaves if s.messages), None)
+            detail = f"{culprit.name}: {culprit.first_error()}" if culprit else str(err)
             return RunResult("failed", f"t = {k * h:.4f} s: {detail}", k * h,
                              wallclock.perf_counter() - t0, k)
         finally:

@@ -17,10 +17,12 @@ _SLAVES_BY_INSTANCE: dict[str, "Slave"] = {}
 
 def _route_log(env, instance, status, category, message):
     """One logger for all instances (fmpy's formatting proxy keeps a single Python logger):
-    messages of warning level and worse go to the slave that sent them."""
+    messages of warning level and worse go to the slave that sent them (loggingOn lets
+    pythonfmu FMUs pass their error messages at all)."""
     slave = _SLAVES_BY_INSTANCE.get(instance.decode("utf-8", "replace") if instance else "")
-    if slave is not None and status >= 2:
-        slave.messages.append(message.decode("utf-8", "replace") if message else "")
+    if slave is not None and status >= 1:
+        text = message.decode("utf-8", "replace") if message else ""
+        slave.messages.append((status, " ".join(text.split())))
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_route_log)
@@ -82,7 +84,7 @@ class Slave:
         except (ImportError, OSError, AttributeError):
             pass
         _SLAVES_BY_INSTANCE[self.name] = self
-        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=False)
+        self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
 
     def set_start_values(self, values: dict, where: str):
         for name, value in values.items():
@@ -113,8 +115,13 @@ class Slave:
         vrs = (fmi2ValueReference * n)(*[self.variables[x].valueReference for x in names])
         return vrs, (fmi2Real * n)(), n
 
-    def last_error(self) -> str:
-        return self.messages[-1] if self.messages else "no message from the FMU"
+    def first_error(self) -> str:
+        """The root cause: the first message of error level (fmi2Error = 3) or worse, else the
+        last warning; on one line."""
+        errors = [text for status, text in self.messages if status >= 3]
+        if errors:
+            return errors[0]
+        return self.messages[-1][1] if self.messages else "no message from the FMU"
 
     def close(self):
         if self.fmu is not None:

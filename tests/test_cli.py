@@ -125,3 +125,18 @@ def test_diverging_run_is_uncontrollable_and_keeps_its_results(capsys, tmp_path,
     assert len(rows) > 500                                    # every sample up to the divergence
     assert float(rows[-1].split(",")[0]) == pytest.approx(summary["t_end"], abs=0.011)
     assert "J_P" not in summary["metrics"]                    # SPEC D9: no cost for such a run
+
+
+def test_every_instance_is_freed_on_every_path(capsys, tmp_path, fmu_dir):
+    """Terminate and free after success, divergence and an FMU error alike."""
+    from cosim import slave
+    run_cli(capsys, "run", "ff_step", "--out", str(tmp_path / "a"), "--fmus", str(fmu_dir), "--no-plots")
+    assert slave._SLAVES_BY_INSTANCE == {}
+    run_cli(capsys, "run", "rack_force_inertia_only", "--out", str(tmp_path / "b"), "--fmus", str(fmu_dir),
+            "--no-plots")
+    assert slave._SLAVES_BY_INSTANCE == {}
+    code, _, err = run_cli(capsys, "run", "ff_step", "--out", str(tmp_path / "c"), "--fmus", str(fmu_dir),
+                           "--no-plots", "--set", 'driver.variant="robot"')
+    assert code == 4 and "variant must be one of" in err
+    assert slave._SLAVES_BY_INSTANCE == {}
+    assert not any(tmp_path.glob("**/resources"))     # unpacked FMUs removed as well
