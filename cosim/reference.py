@@ -22,7 +22,7 @@ from .manipulators import make_shape
 from .scenario import Scenario
 
 DRIVER_CHOICES = {"variant": "nms", "visual_delay": "erlang", "desired_source": "preview",
-                  "road": "iso3888_1"}
+                  "road": "iso3888_1", "internal_model": "full"}
 DRIVER_SWITCHES = {"enable_intrinsic": "intrinsic", "enable_reflexes": "reflexes",
                    "enable_correction": "correction"}
 
@@ -57,7 +57,8 @@ class MonolithicReference:
         switches = {arg: bool(dpar.get(k, True)) for k, arg in DRIVER_SWITCHES.items()}
         road = make_road(choice["road"], driver_values) if choice["desired_source"] == "preview" else None
         self.driver = d = NMSDriver(driver_values, internal, choice["variant"], choice["visual_delay"],
-                                    choice["desired_source"], road, **switches)
+                                    choice["desired_source"], road, **switches,
+                                    internal_model=choice["internal_model"])
         self.vehicle = BicycleVehicle(tyre_model=params["vehicle"].get("tyre_model", "linear"), **self.vpar)
         self.steering = steering_system(**self.spar)
         self.inputs = self._inputs(sc)

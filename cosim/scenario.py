@@ -1,7 +1,7 @@
 """Scenarios as data: a TOML file -> a validated Scenario (system, parameters, inputs).
 
     [scenario]  name, description, thesis, duration, step, output_interval, road,
-                internal_model ("adapted" | "nominal"), cocontraction_time_factor
+                internal_model_copy ("adapted" | "nominal"), cocontraction_time_factor
                 ("measured" | number), amplitude_window (s, optional)
     [driver] / [steering] / [vehicle]   parameter start values by FMU variable name
     [[input]]   target = "INSTANCE.INPUT" or "front_axle_force" (with path = rack | body | both),
@@ -28,7 +28,7 @@ INSTANCES = ("driver", "steering", "vehicle")
 FMU_OF = {"driver": "DriverNMS.fmu", "steering": "SteeringSystem.fmu", "vehicle": "VehicleBicycle.fmu"}
 
 SCENARIO_KEYS = {"name": str, "description": str, "thesis": str, "duration": float, "step": float,
-                 "output_interval": float, "road": str, "internal_model": str,
+                 "output_interval": float, "road": str, "internal_model_copy": str,
                  "cocontraction_time_factor": (str, float), "amplitude_window": float}
 REQUIRED = ("name", "description", "thesis", "duration")
 POSITIVE = {"vx", "m", "Iz", "a", "b", "J_s", "m_r", "r_swr", "i_sw", "e", "J_arm", "T_limit",
@@ -51,7 +51,7 @@ class Scenario:
     step: float = DEFAULT_STEP
     output_interval: float = 0.01
     road: str = "straight"
-    internal_model: str = "adapted"
+    internal_model_copy: str = "adapted"
     cocontraction_time_factor: object = 1.0
     amplitude_window: float | None = None
     parameters: dict = field(default_factory=lambda: {k: {} for k in INSTANCES})
@@ -117,9 +117,9 @@ def load(name_or_path: str) -> Scenario:
     sc = Scenario(file=path, **values)
     if sc.duration <= 0:
         raise UserError(where, "scenario.duration", f"must be > 0 s, got {sc.duration}", "give a positive duration")
-    if sc.internal_model not in ("adapted", "nominal"):
-        raise UserError(where, "scenario.internal_model", f"'{sc.internal_model}' is not adapted or nominal",
-                        "write internal_model = \"adapted\" or \"nominal\"")
+    if sc.internal_model_copy not in ("adapted", "nominal"):
+        raise UserError(where, "scenario.internal_model_copy", f"'{sc.internal_model_copy}' is not adapted or nominal",
+                        "write internal_model_copy = \"adapted\" or \"nominal\"")
     ctf = sc.cocontraction_time_factor
     if isinstance(ctf, str) and ctf != "measured" or not isinstance(ctf, str) and not 0 <= ctf <= 1:
         raise UserError(where, "scenario.cocontraction_time_factor", f"{ctf!r} is neither 'measured' "
@@ -267,7 +267,7 @@ def build_system(sc: Scenario, fmu_dir: Path, vehicle: Instance | None = None):
     """(SystemStructure, start values per instance, manipulators) for a scenario."""
     params = {k: dict(v) for k, v in sc.parameters.items()}
     params["driver"].setdefault("road", sc.road)
-    if sc.internal_model == "adapted":   # SPEC D8: the driver's copy follows the plant
+    if sc.internal_model_copy == "adapted":   # SPEC D8: the driver's copy follows the plant
         for inst in ("vehicle", "steering"):
             for key, value in params[inst].items():
                 if key in P.INTERNAL_MODEL_COPY:

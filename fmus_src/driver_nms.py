@@ -3,6 +3,7 @@ from fmu_base import ThinSlave
 
 from nms_models import parameters as P
 from nms_models.driver import DESIRED_SOURCES, VARIANTS, VISUAL_DELAYS, DriverStepper, NMSDriver, make_road
+from nms_models.internal_model import INTERNAL_MODELS
 
 INPUTS = {
     "sw_angle": "steering-wheel angle [rad]",
@@ -47,6 +48,7 @@ class DriverNMS(ThinSlave):
         self.add_choice("visual_delay", "erlang", "visual delay model: " + " | ".join(VISUAL_DELAYS))
         self.add_choice("desired_source", "preview", "desired angle from: " + " | ".join(DESIRED_SOURCES))
         self.add_choice("road", "iso3888_1", "road: iso3888_1 | straight | path of an x,y CSV")
+        self.add_choice("internal_model", "full", "inverse internal model (SPEC D8): " + " | ".join(INTERNAL_MODELS))
         self.add_switch("enable_intrinsic", True, "intrinsic stiffness and damping active (5.2.3)")
         self.add_switch("enable_reflexes", True, "spindle and GTO reflexes active (5.2.3)")
         self.add_switch("enable_correction", True, "correction torque PID active (5.1.2)")
@@ -61,7 +63,7 @@ class DriverNMS(ThinSlave):
             road = make_road(self.road, params) if self.desired_source == "preview" else None
             self.driver = NMSDriver(params, internal, self.variant, self.visual_delay,
                                     self.desired_source, road, self.enable_intrinsic,
-                                    self.enable_reflexes, self.enable_correction)
+                                    self.enable_reflexes, self.enable_correction, self.internal_model)
         except (ValueError, OSError) as err:
             self.fail(f"DriverNMS: {err}")
         self.stepper = None

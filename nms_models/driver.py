@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from . import road as road_module
-from .internal_model import arm_steering_vehicle, full_inverse_model
+from .internal_model import INTERNAL_MODELS, arm_steering_vehicle, make_internal_model
 from .lti import DelayLine, LinearSystem, RampHoldDiscretisation
 from .nms import arm_system, scaled, torque_limiter
 from .preview import PreviewController
@@ -114,10 +114,12 @@ class NMSDriver:
     """Configured driver: its linear blocks, gains and preview controller."""
 
     def __init__(self, p: dict, internal: dict, variant="nms", visual_delay="erlang",
-                 desired_source="preview", road=None, intrinsic=True, reflexes=True, correction=True):
+                 desired_source="preview", road=None, intrinsic=True, reflexes=True, correction=True,
+                 internal_model="full"):
         for name, value, allowed in (("variant", variant, VARIANTS),
                                      ("visual_delay", visual_delay, VISUAL_DELAYS),
-                                     ("desired_source", desired_source, DESIRED_SOURCES)):
+                                     ("desired_source", desired_source, DESIRED_SOURCES),
+                                     ("internal_model", internal_model, INTERNAL_MODELS)):
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {', '.join(allowed)}; got {value!r}")
         self.p, self.variant, self.visual_delay = p, variant, visual_delay
@@ -135,7 +137,8 @@ class NMSDriver:
         self.T_cocontraction = scaled(p["K_int_relax"], p["K_int_tensed"], p["u_cc"]) / 1.8
         arm_params = {k: p[k] for k in ("J_arm", "K_cont", "B_cont", "f_act", "beta_act")}
         self.plant_model = arm_steering_vehicle(**arm_params, **internal)
-        im = None if variant == "original" else full_inverse_model(self.plant_model, p["f_butterworth"])
+        im = None if variant == "original" else \
+            make_internal_model(internal_model, self.plant_model, p["f_butterworth"], internal)
         n_stages = int(round(p["n_visual_stages"]))
         self.perception = None
         if visual_delay == "smith" and desired_source == "preview":

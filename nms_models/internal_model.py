@@ -1,19 +1,19 @@
-"""The driver's inverse internal model (thesis 5.1.2, Fig. 13; SPEC D8 "full").
+"""The driver's inverse internal models (thesis 5.1.2, Fig. 13, 6.4; SPEC D8).
 
 The brain's model of its own arm, the steering system and the vehicle, linearised:
 input = brain command (activation input), output = steering-wheel angle. It is
 assembled from the same blocks as the plant (nms.arm_system, steering.steering_system,
 vehicle.BicycleVehicle.lateral_matrices) using the driver's own parameter copy.
 
-Exact inverse made proper by a 5th-order Butterworth Bw(s): the model copy
-x' = A x + B u is driven by the input that makes its output y = C x obey
-p(D) y = w_c^5 theta_d, p(s) the Butterworth denominator:
+Exact inverse made proper by a 5th-order Butterworth Bw(s) (`inverse_model`): the
+Butterworth gives y_f = Bw theta_d and its derivatives, and a copy of the plant is driven
+by the input that makes its output follow y_f exactly. Then u(s)/theta_d(s) = Bw(s)/G(s),
+the copy's arm angle and rate are the expected hand position (the moving reference,
+5.1.1), and its poles are the zeros of G plus Butterworth poles.
 
-    u = (w_c^5 theta_d - (C A^5 + sum_i p_i C A^i) x) / (C A^4 B)
-
-Since the plant has relative degree 5, u(s)/theta_d(s) = Bw(s) / G(s) exactly, the
-copy's arm angle and rate are the expected hand position (the moving reference,
-5.1.1), and its poles are the zeros of G plus the Butterworth poles.
+SPEC D8 variants: "full" (arm + steering + vehicle, relative degree 5), "vehicle_only"
+(steering + vehicle, relative degree 2: the driver ignores his arm), "second_order"
+(K + B s + J s^2 fitted to the full inverse) and "zeroth_order" (its static gain).
 """
 from __future__ import annotations
 
@@ -25,36 +25,40 @@ from .nms import arm_system
 from .steering import steering_system
 from .vehicle import BicycleVehicle
 
-# plant state layout
-TM, TMD, THA, WA, THS, WS, XR, VR, VY, YR = range(10)
+INTERNAL_MODELS = ("full", "second_order", "zeroth_order", "vehicle_only")
 IM_OUTPUTS = ("T_ff", "th_ref", "w_ref", "th_sw_exp", "w_sw_exp", "T_hand_exp")
 
 
-def arm_steering_vehicle(J_arm, K_cont, B_cont, f_act, beta_act, **plant) -> LinearSystem:
-    """Linearised G: brain command -> [th_sw, w_sw, th_a, w_a, T_hand]; 10 states (SPEC D8)."""
-    arm = arm_system(J_arm, K_cont, B_cont, f_act, beta_act)        # on the reference: no T_int
+def steering_vehicle(**plant) -> LinearSystem:
+    """Linearised steering + bicycle: hand torque -> [th_sw, w_sw]; states
+    [th_sw, w_sw, x, x', vy, r] (relative degree 2)."""
     steer = steering_system(**plant)
     Av, Bv, alpha_row = BicycleVehicle(tyre_model="linear", **plant).lateral_matrices()
+    A = np.zeros((6, 6))
+    delta_row = steer.C[2]
+    A[:4, :4] = steer.A + np.outer(steer.B[:, 1], plant["C_f"] * delta_row)     # tyre force on the rack
+    A[:4, 4:] = np.outer(steer.B[:, 1], plant["C_f"] * alpha_row)
+    A[4:, :4] = np.outer(Bv, delta_row)
+    A[4:, 4:] = Av
+    B = np.zeros((6, 1)); B[:4, 0] = steer.B[:, 0]
+    C = np.zeros((2, 6)); C[0, 0] = C[1, 1] = 1.0
+    return LinearSystem(A, B, C, np.zeros((2, 1)))
+
+
+def arm_steering_vehicle(J_arm, K_cont, B_cont, f_act, beta_act, **plant) -> LinearSystem:
+    """Linearised G: brain command -> [th_sw, w_sw, th_a, w_a, T_hand]; 10 states
+    [T_m, T_m', th_a, w_a | th_sw, w_sw, x, x', vy, r] (SPEC D8)."""
+    arm = arm_system(J_arm, K_cont, B_cont, f_act, beta_act)        # on the reference: no T_int
+    sv = steering_vehicle(**plant)
     n = 10
-    A = np.zeros((n, n))
-    B = np.zeros((n, 1))
-    # arm inputs [u, th_sw, w_sw, 0, 0] as a map from x and u
-    Ua_x = np.zeros((5, n)); Ua_x[1, THS] = 1.0; Ua_x[2, WS] = 1.0
+    Xa = np.zeros((4, n)); Xa[:, :4] = np.eye(4)
+    Xs = np.zeros((6, n)); Xs[:, 4:] = np.eye(6)
+    Ua_x = np.zeros((5, n)); Ua_x[1:3] = sv.C @ Xs                 # arm inputs [u, th_sw, w_sw, 0, 0]
     Ua_u = np.zeros((5, 1)); Ua_u[0, 0] = 1.0
-    Xa = np.zeros((4, n)); Xa[:, TM:TM + 4] = np.eye(4)
-    Xs = np.zeros((4, n)); Xs[:, THS:THS + 4] = np.eye(4)
-    Xv = np.zeros((2, n)); Xv[:, VY:VY + 2] = np.eye(2)
     T_hand_x = arm.C[0] @ Xa + arm.D[0] @ Ua_x
-    delta_x = steer.C[2] @ Xs
-    Fyf_x = plant["C_f"] * (delta_x + alpha_row @ Xv)
-    Us_x = np.vstack([T_hand_x, Fyf_x, np.zeros(n)])
-    A[TM:TM + 4] = arm.A @ Xa + arm.B @ Ua_x
-    B[TM:TM + 4] = arm.B @ Ua_u
-    A[THS:THS + 4] = steer.A @ Xs + steer.B @ Us_x
-    A[VY:VY + 2] = Av @ Xv + np.outer(Bv, delta_x)
-    C = np.zeros((5, n))
-    C[0, THS] = C[1, WS] = C[2, THA] = C[3, WA] = 1.0
-    C[4] = T_hand_x
+    A = np.vstack([arm.A @ Xa + arm.B @ Ua_x, sv.A @ Xs + np.outer(sv.B[:, 0], T_hand_x)])
+    B = np.vstack([arm.B @ Ua_u, np.zeros((6, 1))])
+    C = np.vstack([sv.C @ Xs, Xa[2], Xa[3], T_hand_x])
     return LinearSystem(A, B, C, np.zeros((5, 1)))
 
 
@@ -68,27 +72,113 @@ def butterworth_denominator(f_cut: float, order: int = 5) -> np.ndarray:
     return np.real(np.poly(poles))
 
 
-def full_inverse_model(G: LinearSystem, f_cut: float) -> LinearSystem:
-    """theta_d -> [T_ff, th_ref, w_ref, th_sw_exp, w_sw_exp, T_hand_exp] (see module doc)."""
-    A, B = G.A, G.B
-    c = G.C[0]
-    rows = [c]
+def _balanced(A, B, C, D) -> LinearSystem:
+    """Rescale the states by powers of two (an exact similarity transform): the inverse models'
+    rows reach ~1e11; balancing brings the condition number to ~1e3 before discretisation."""
+    scale, _ = matrix_balance(A, permute=False, separate=True)[1]
+    return LinearSystem(A * (1.0 / scale)[:, None] * scale[None, :], B / scale[:, None],
+                        C * scale[None, :], D)
+
+
+def _butterworth_states(f_cut: float):
+    """Controllable canonical 5th-order Butterworth with input theta_d and states
+    [y_f, y_f', y_f'', y_f''', y_f'''']: y_f^(5) = w_c^5 theta_d - sum_i p_i y_f^(i)."""
+    p = butterworth_denominator(f_cut)                 # [1, p4, p3, p2, p1, p0]
+    A = np.zeros((5, 5)); A[:4, 1:] = np.eye(4)
+    A[4] = -p[:0:-1]
+    B = np.zeros((5, 1)); B[4, 0] = p[5]
+    return A, B, p
+
+
+def inverse_model(G: LinearSystem, f_cut: float, rows: dict) -> LinearSystem:
+    """Exact inverse of G (input u, output row 0 of G.C), made proper by Bw(s):
+    theta_d -> IM_OUTPUTS. With r the relative degree (<= 5) and x the plant copy,
+
+        u = (y_f^(r) - C A^r x - sum_{i<r} q_i (C A^i x - y_f^(i))) / (C A^(r-1) B)
+
+    (q: an r-th order Butterworth at the same cutoff, for output errors of a copy that starts
+    off the filtered path). rows maps th_ref, w_ref, th_sw, w_sw, T_hand to rows of G.C; a
+    missing T_hand means the command itself is the hand torque.
+    """
+    A, Bu, c = G.A, G.B[:, 0], G.C[0]
+    CA = [c]
     for _ in range(5):
-        rows.append(rows[-1] @ A)               # C A^i, i = 0..5
-    markov = [float(r @ B[:, 0]) for r in rows[:5]]
-    scale = abs(markov[4])
-    if scale == 0.0 or any(abs(mk) > 1e-9 * scale for mk in markov[:4]):
-        raise ValueError("internal model: arm + steering + vehicle must have relative degree 5")
-    p = butterworth_denominator(f_cut)           # [1, p4, p3, p2, p1, p0]
-    K = rows[5] + sum(p[5 - i] * rows[i] for i in range(5))
-    K = K / markov[4]
-    g = p[5] / markov[4]
-    A_cl = A - np.outer(B[:, 0], K)
-    B_cl = B * g
-    C_out = np.vstack([-K, G.C[2], G.C[3], G.C[0], G.C[1], G.C[4]])
+        CA.append(CA[-1] @ A)
+    markov = [float(row @ Bu) for row in CA[:5]]
+    scale = max(abs(m) for m in markov)
+    r = next((i + 1 for i, m in enumerate(markov) if abs(m) > 1e-9 * scale), None)
+    if r is None:
+        raise ValueError("internal model: the plant's relative degree must be at most 5")
+    q = butterworth_denominator(f_cut, r)
+    Ab, Bb, p = _butterworth_states(f_cut)
+    nb, n = 5, A.shape[0]
+    gain = 1.0 / markov[r - 1]
+    K_x = -(CA[r] + sum(q[r - i] * CA[i] for i in range(r))) * gain     # u = K_x x + K_z z + g theta_d
+    K_z = np.zeros(nb)
+    K_z[:r] = q[r:0:-1] * gain
+    g = 0.0
+    if r < 5:
+        K_z[r] += gain
+    else:
+        K_z += Ab[4] * gain
+        g = p[5] * gain
+    AA = np.zeros((nb + n, nb + n)); BB = np.zeros((nb + n, 1))
+    AA[:nb, :nb], BB[:nb] = Ab, Bb
+    AA[nb:, nb:] = A + np.outer(Bu, K_x)
+    AA[nb:, :nb] = np.outer(Bu, K_z)
+    BB[nb:, 0] = Bu * g
+    u_row = np.concatenate([K_z, K_x])
+
+    def row(key):
+        return np.concatenate([np.zeros(nb), G.C[rows[key]]]) if key in rows else u_row
+    C_out = np.vstack([u_row, row("th_ref"), row("w_ref"), row("th_sw"), row("w_sw"), row("T_hand")])
     D_out = np.zeros((6, 1)); D_out[0, 0] = g
-    # The feedback row reaches ~1e11 (condition ~1e11): rescale the states by powers of two
-    # (an exact similarity transform) to a condition of ~1e3 before anyone discretises it.
-    scale, _ = matrix_balance(A_cl, permute=False, separate=True)[1]
-    return LinearSystem(A_cl * (1.0 / scale)[:, None] * scale[None, :], B_cl / scale[:, None],
-                        C_out * scale[None, :], D_out)
+    return _balanced(AA, BB, C_out, D_out)
+
+
+def full_inverse_model(G: LinearSystem, f_cut: float) -> LinearSystem:
+    """"full": the exact inverse of arm + steering + vehicle (relative degree 5)."""
+    return inverse_model(G, f_cut, {"th_sw": 0, "w_sw": 1, "th_ref": 2, "w_ref": 3, "T_hand": 4})
+
+
+def vehicle_only_inverse_model(f_cut: float, **plant) -> LinearSystem:
+    """"vehicle_only": inverse of steering + vehicle, the driver's own arm ignored: the hand
+    torque the wheel needs is commanded to the muscles; the reference is the expected wheel."""
+    return inverse_model(steering_vehicle(**plant), f_cut, {"th_sw": 0, "w_sw": 1, "th_ref": 0, "w_ref": 1})
+
+
+def fit_second_order(full: LinearSystem, f_lo: float = 0.01, f_hi: float = 0.5, B_min: float = 1e-3):
+    """"second_order": K + B s + J s^2 fitted to the full inverse H at low frequency. K is the
+    static gain H(0); J and B come from linear least squares on 40 log-spaced points from
+    f_lo to f_hi Hz, real part K - J w^2, imaginary part B w, with B >= B_min enforced: the
+    full inverse of the Table 2 system has B of about -0.22 Nm s/rad there (its zeros are the
+    unstable pair of SPEC H2), which a naive fit would copy. Returns (K, B, J)."""
+    w = 2 * np.pi * np.logspace(np.log10(f_lo), np.log10(f_hi), 40)
+    H = full.frequency_response(w)[0, 0]
+    K = float(full.frequency_response([0.0])[0, 0, 0].real)
+    J = float(np.sum((K - H.real) * w ** 2) / np.sum(w ** 4))
+    B = max(float(np.sum(H.imag * w) / np.sum(w ** 2)), B_min)
+    return K, B, J
+
+
+def polynomial_inverse_model(K: float, B: float, J: float, f_cut: float) -> LinearSystem:
+    """T_ff = (K + B s + J s^2) Bw(s) theta_d; the reference is the filtered desired angle."""
+    Ab, Bb, _ = _butterworth_states(f_cut)
+    u = np.array([K, B, J, 0.0, 0.0])
+    y, yd = np.eye(5)[0], np.eye(5)[1]
+    return _balanced(Ab, Bb, np.vstack([u, y, yd, y, yd, u]), np.zeros((6, 1)))
+
+
+def make_internal_model(kind: str, G: LinearSystem, f_cut: float, plant: dict) -> LinearSystem:
+    """One of SPEC D8's internal models, from the linearised plant G and its parameters."""
+    if kind not in INTERNAL_MODELS:
+        raise ValueError(f"internal_model must be one of {', '.join(INTERNAL_MODELS)}; got {kind!r}")
+    if kind == "vehicle_only":
+        return vehicle_only_inverse_model(f_cut, **plant)
+    full = full_inverse_model(G, f_cut)
+    if kind == "full":
+        return full
+    K, B, J = fit_second_order(full)
+    if kind == "zeroth_order":
+        B = J = 0.0
+    return polynomial_inverse_model(K, B, J, f_cut)

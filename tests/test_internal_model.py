@@ -67,3 +67,29 @@ def test_original_variant_has_no_inverse_model():
     y = d.desired_path.C @ x
     assert y[1] == pytest.approx(p["K_brain_original"])  # brain command = 1 Nm/rad * theta_d
     assert y[2] == 0.0 and y[3] == 0.0                    # fixed reference at 0
+
+
+def test_vehicle_only_inverse_times_steering_vehicle_equals_the_butterworth():
+    from nms_models.internal_model import steering_vehicle, vehicle_only_inverse_model
+    G = steering_vehicle(**PLANT)
+    inv = vehicle_only_inverse_model(100.0, **PLANT)
+    w = np.logspace(-1, 3.5, 60)
+    ratio = inv.frequency_response(w)[0, 0] * G.frequency_response(w)[0, 0] / butterworth(1j * w, 100.0)
+    assert np.max(np.abs(ratio - 1.0)) < 3e-5
+
+
+def test_reduced_models_keep_the_static_gain_and_positive_damping():
+    """SPEC D8/H2: 2nd order K + B s + J s^2 with K = the full inverse's static gain and B > 0
+    (the full inverse has negative effective damping at low frequency)."""
+    from nms_models.internal_model import fit_second_order, make_internal_model
+    G = arm_steering_vehicle(**ARM, **PLANT)
+    full = full_inverse_model(G, 100.0)
+    K, B, J = fit_second_order(full)
+    H = full.frequency_response([2 * np.pi * 0.05])[0, 0, 0]
+    assert H.imag < 0                                     # what a naive fit would copy
+    assert K == pytest.approx(full.frequency_response([0.0])[0, 0, 0].real)
+    assert B >= 1e-3 and J > 0
+    for kind in ("second_order", "zeroth_order", "vehicle_only"):
+        im = make_internal_model(kind, G, 100.0, PLANT)
+        assert np.linalg.eigvals(im.A).real.max() < 0
+        assert im.frequency_response([0.0])[0, 0, 0].real == pytest.approx(K, rel=1e-6)

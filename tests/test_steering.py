@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from nms_models import parameters as P
-from nms_models.internal_model import arm_steering_vehicle
+from nms_models.internal_model import arm_steering_vehicle, steering_vehicle
 from nms_models.steering import SteeringStepper, steering_system
 from nms_models.vehicle import BicycleVehicle
 
@@ -14,17 +14,8 @@ ARM = {k: P.DRIVER[k].value for k in ("J_arm", "K_cont", "B_cont", "f_act", "bet
 
 def steering_with_vehicle(K_assist=0.0):
     """Linear steering + bicycle: input T_hand, states [th, w, x, v, vy, r]."""
-    s = steering_system(**{**STEER, "K_assist": K_assist})
-    Av, Bv, alpha_row = BicycleVehicle(**VEH).lateral_matrices()
-    A = np.zeros((6, 6))
-    delta_row = s.C[2]
-    A[:4, :4] = s.A + np.outer(s.B[:, 1], VEH["C_f"] * delta_row)
-    A[:4, 4:] = np.outer(s.B[:, 1], VEH["C_f"] * alpha_row)
-    A[4:, :4] = np.outer(Bv, delta_row)
-    A[4:, 4:] = Av
-    B = np.zeros(6)
-    B[:4] = s.B[:, 0]
-    return A, B
+    sv = steering_vehicle(**{**STEER, **VEH, "K_assist": K_assist})
+    return sv.A, sv.B[:, 0]
 
 
 def test_static_steering_stiffness_at_80_kmh_is_about_093_Nm_per_rad():
