@@ -15,7 +15,7 @@ from .system import VEHICLE_INPUTS, VEHICLE_OUTPUTS, SystemStructure
 
 
 class FmuCallFailed(Exception):
-    """An FMI call returned fmi2Error or worse."""
+    """An FMI call returned fmi2Error or worse; args: (instance name, function)."""
 
 
 def _affine(expr: str, factor: float, offset: float) -> str:
@@ -114,7 +114,7 @@ class Execution:
             fmu = self.slaves[name].fmu
             env[f"get{i}"], env[f"c{i}"] = _raw(fmu, "fmi2GetReal"), fmu.component
             env[f"vr{i}"], env[f"b{i}"], n = self.slaves[name].real_io(names)
-            lines.append(f"    if get{i}(c{i}, vr{i}, {n}, b{i}) > 1: raise FmuCallFailed('{name}: fmi2GetReal')")
+            lines.append(f"    if get{i}(c{i}, vr{i}, {n}, b{i}) > 1: raise FmuCallFailed('{name}', 'fmi2GetReal')")
         terms = {}                                     # (slave, fmu input) -> [expression]
         src_index = {s: {v: i for i, v in enumerate(vs)} for s, vs in sources.items()}
         src_buf = {s: f"b{i}" for i, s in enumerate(sources)}
@@ -136,7 +136,7 @@ class Execution:
             env[f"set{i}"], env[f"d{i}"] = _raw(fmu, "fmi2SetReal"), fmu.component
             env[f"wr{i}"], env[f"w{i}"], n = self.slaves[name].real_io([var for var, _ in items])
             lines += [f"    w{i}[{k}] = {expr}" for k, (_, expr) in enumerate(items)]
-            lines.append(f"    if set{i}(d{i}, wr{i}, {n}, w{i}) > 1: raise FmuCallFailed('{name}: fmi2SetReal')")
+            lines.append(f"    if set{i}(d{i}, wr{i}, {n}, w{i}) > 1: raise FmuCallFailed('{name}', 'fmi2SetReal')")
         exec(compile("\n".join(lines), "<exchange>", "exec"), env)
         return env["exchange"]
 
@@ -183,13 +183,15 @@ class Execution:
                     break
                 for name, do_step, comp in steppers:
                     if do_step(comp, t, h, 1) > 1:
-                        raise FmuCallFailed(f"{name}: fmi2DoStep")
+                        raise FmuCallFailed(name, "fmi2DoStep")
             return RunResult("ok", "", n_steps * h, wallclock.perf_counter() - t0, n_steps)
         except RunDiverged as err:
             return RunResult("uncontrollable", str(err), k * h, wallclock.perf_counter() - t0, k)
         except UserError:
             raise
         except Exception as err:            # an FMU refused a call: report its own message
+            if isinstance(err, FmuCallFailed):
+                self.slaves[err.args[0]].healthy = False
             slaves = list(self.slaves.values())
             culprit = next((s for s in slaves if any(st >= 3 for st, _ in s.messages)), None) or \
                 next((s for s in slaves if s.messages), None)

@@ -1,6 +1,7 @@
 """One FMI 2.0 co-simulation FMU instance, loaded with fmpy (FMU2Slave)."""
 from __future__ import annotations
 
+import atexit
 import ctypes
 import difflib
 import shutil
@@ -13,6 +14,20 @@ from fmpy.fmi2 import defaultCallbacks
 from .errors import UserError
 
 _SLAVES_BY_INSTANCE: dict[str, "Slave"] = {}
+_UNZIPPED: dict[tuple, str] = {}
+
+
+def _unzipped(path: Path) -> str:
+    """One extraction per FMU file and process, kept until exit: the shared library of a
+    pythonfmu FMU must never be unloaded (dlclose corrupts the embedded interpreter's heap:
+    PythonFMU #213/#228, FMPy #147), so its instances reuse the one loaded copy."""
+    st = path.stat()
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    if key not in _UNZIPPED:
+        if not _UNZIPPED:
+            atexit.register(lambda: [shutil.rmtree(d, ignore_errors=True) for d in _UNZIPPED.values()])
+        _UNZIPPED[key] = extract(str(path))
+    return _UNZIPPED[key]
 
 
 def _route_log(env, instance, status, category, message):
@@ -49,8 +64,8 @@ class Slave:
         self.md = md
         self.variables = {v.name: v for v in md.modelVariables}
         self.fmu = None
-        self.messages: list[str] = []
-        self._unzipdir = None
+        self.healthy = True          # False once an FMI call of this instance failed
+        self.messages: list[tuple[int, str]] = []
 
     # -- model description queries ------------------------------------------------------
     def variable(self, var: str, causality: tuple[str, ...], where: str, field: str):
@@ -70,19 +85,21 @@ class Slave:
 
     # -- lifecycle ----------------------------------------------------------------------
     def instantiate(self):
-        self._unzipdir = extract(str(self.path))
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzipdir,
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=_unzipped(self.path),
                              modelIdentifier=self.md.coSimulation.modelIdentifier,
                              instanceName=self.name)
         self.callbacks = fmi2CallbackFunctions()
         self.callbacks.logger = _LOGGER
         self.callbacks.allocateMemory = defaultCallbacks.allocateMemory
         self.callbacks.freeMemory = defaultCallbacks.freeMemory
-        try:   # formats the variadic arguments of C FMUs' messages
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(ctypes.byref(self.callbacks))
-        except (ImportError, OSError, AttributeError):
-            pass
+        if not (self.md.generationTool or "").startswith("PythonFMU"):
+            # a C FMU passes printf-style messages: fmpy's native proxy formats them. Not for
+            # pythonfmu FMUs: they send finished text, and a '%' in it would be read as a format.
+            try:
+                from fmpy.logging import addLoggerProxy
+                addLoggerProxy(ctypes.byref(self.callbacks))
+            except (ImportError, OSError, AttributeError):
+                pass
         _SLAVES_BY_INSTANCE[self.name] = self
         self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
 
@@ -104,10 +121,16 @@ class Slave:
                                 f"{v.type}", f"give a {v.type} value") from None
 
     def initialise(self, start_values: dict, where: str, t0: float = 0.0):
-        self.fmu.setupExperiment(startTime=t0)
-        self.fmu.enterInitializationMode()
-        self.set_start_values(start_values, where)
-        self.fmu.exitInitializationMode()
+        try:
+            self.fmu.setupExperiment(startTime=t0)
+            self.fmu.enterInitializationMode()
+            self.set_start_values(start_values, where)
+            self.fmu.exitInitializationMode()
+        except UserError:
+            raise
+        except Exception:
+            self.healthy = False
+            raise
 
     def real_io(self, names: list[str]):
         """Preallocated ctypes buffers for fast get/set of a fixed list of Real variables."""
@@ -124,18 +147,17 @@ class Slave:
         return self.messages[-1][1] if self.messages else "no message from the FMU"
 
     def close(self):
-        if self.fmu is not None:
-            try:
-                self.fmu.terminate()
-            except Exception:
-                pass
-            try:
-                self.fmu.freeInstance()
-            except Exception:
-                pass
-            self.fmu = None
+        """Terminate and free a healthy instance; the library stays loaded (see _unzipped).
+
+        An instance that returned fmi2Error or fmi2Fatal is left alone: freeing a pythonfmu
+        instance after its Python code raised corrupts the interpreter's heap (measured: a
+        crash in the garbage collector a few runs later)."""
+        if self.fmu is not None and self.healthy:
+            for call in (self.fmu.terminate, lambda: self.fmu.fmi2FreeInstance(self.fmu.component)):
+                try:
+                    call()
+                except Exception:
+                    break
+        self.fmu = None
         if _SLAVES_BY_INSTANCE.get(self.name) is self:
             del _SLAVES_BY_INSTANCE[self.name]
-        if self._unzipdir:
-            shutil.rmtree(self._unzipdir, ignore_errors=True)
-            self._unzipdir = None

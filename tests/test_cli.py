@@ -139,4 +139,18 @@ def test_every_instance_is_freed_on_every_path(capsys, tmp_path, fmu_dir):
                            "--no-plots", "--set", 'driver.variant="robot"')
     assert code == 4 and "variant must be one of" in err
     assert slave._SLAVES_BY_INSTANCE == {}
-    assert not any(tmp_path.glob("**/resources"))     # unpacked FMUs removed as well
+
+
+def test_a_failed_fmu_instance_does_not_corrupt_later_runs(capsys, tmp_path, fmu_dir):
+    """Freeing a pythonfmu instance whose Python code raised corrupted the heap (a crash in the
+    garbage collector a few runs later); such instances are now left alone."""
+    import gc
+    for i in range(3):
+        code, _, _ = run_cli(capsys, "run", "ff_step", "--out", str(tmp_path / f"bad{i}"), "--fmus", str(fmu_dir),
+                             "--no-plots", "--set", 'driver.variant="robot"')
+        assert code == 4
+    for i in range(8):
+        code, _, _ = run_cli(capsys, "run", "lane_keeping_relaxed", "--out", str(tmp_path / f"ok{i}"),
+                             "--fmus", str(fmu_dir), "--no-plots", "--output-interval", "0.001")
+        gc.collect()
+        assert code == 0
