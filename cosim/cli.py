@@ -26,12 +26,33 @@ def main(argv=None) -> int:
     r.add_argument("--fmus", default=None, help="directory of the built FMUs (default build/fmus)")
     r.add_argument("--output-interval", type=float, default=None, help="recording interval [s]")
     r.add_argument("--no-plots", action="store_true")
+    for name, help_ in (("sweep", "run a sweep file (e.g. sweeps/table6.toml)"),
+                        ("optimize", "run an optimisation file (e.g. optimizations/driver.toml)")):
+        c = sub.add_parser(name, help=help_)
+        c.add_argument("file")
+        c.add_argument("--out", required=True, help="output directory")
+        _batch_options(c)
     args = parser.parse_args(argv)
     try:
         return _dispatch(args)
     except UserError as err:
         print(f"cosim: error: {err}", file=sys.stderr)
         return 2
+
+
+def _batch_options(p):
+    p.add_argument("--fmus", default=None, help="directory of the built FMUs (default build/fmus)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address (e.g. tcp://host:8786)")
+    p.add_argument("--cache", default=None, help="run cache directory (default .cache/runs)")
+    p.add_argument("--no-progress", action="store_true")
+
+
+def _batch(args):
+    from .batch import DEFAULT_CACHE, Batch
+    from .runner import DEFAULT_FMU_DIR
+    return Batch(Path(args.fmus) if args.fmus else DEFAULT_FMU_DIR, Path(args.cache) if args.cache else DEFAULT_CACHE,
+                 workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
 
 
 def _dispatch(args) -> int:
@@ -45,6 +66,30 @@ def _dispatch(args) -> int:
     if args.command == "list":
         for name, thesis, description in scenarios.list_scenarios():
             print(f"{name:28s} {thesis:14s} {description}")
+        return 0
+    if args.command == "sweep":
+        import time
+        from . import sweep
+        spec = sweep.load(args.file)
+        t0 = time.perf_counter()
+        with _batch(args) as batch:
+            rows = sweep.run(spec, batch)
+            stats = (batch.computed, batch.cached)
+        sweep.write(spec, rows, Path(args.out))
+        print(f"{spec.name}: {len(rows)} cells, {stats[0]} runs computed, {stats[1]} from the cache, "
+              f"{time.perf_counter() - t0:.1f} s -> {args.out}")
+        return 0
+    if args.command == "optimize":
+        import time
+        from . import optimize
+        spec = optimize.load(args.file)
+        t0 = time.perf_counter()
+        with _batch(args) as batch:
+            optima = optimize.run(spec, batch)
+            stats = (batch.computed, batch.cached)
+        optimize.write(spec, optima, Path(args.out))
+        print(f"{spec.name}: {len(optima)} optima, {stats[0]} runs computed, {stats[1]} from the cache, "
+              f"{time.perf_counter() - t0:.1f} s -> {args.out}")
         return 0
     from . import runner
     sc = scenarios.load(args.scenario)

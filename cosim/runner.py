@@ -23,7 +23,9 @@ def scenario_road(sc: Scenario, driver_params: dict):
 
 
 def run(sc: Scenario, out: Path, step=None, fmu_dir: Path = DEFAULT_FMU_DIR, vehicle_file=None,
-        plots=True, output_interval=None) -> dict:
+        plots=True, output_interval=None, normalise=True, cache_dir=None) -> dict:
+    """Run sc into out. With normalise, a scenario that names a reference run also gets
+    P, MW, PW and TOT (SPEC D9), the reference computed once and cached."""
     h = check_step(sc, step)
     vehicle = load_vehicle_swap(vehicle_file) if vehicle_file else None
     system, params, manipulators = build_system(sc, Path(fmu_dir), vehicle)
@@ -54,8 +56,23 @@ def run(sc: Scenario, out: Path, step=None, fmu_dir: Path = DEFAULT_FMU_DIR, veh
                                              sc.amplitude_window)
         if plots:
             plot_run(data, road, cones, sc.name, out)
+    if normalise and sc.reference and result.status == "ok" and vehicle_file is None:
+        summary["metrics"].update(normalised_costs(summary["metrics"], sc.reference, h, fmu_dir, cache_dir))
     _write_summary(out, summary)
     return summary
+
+
+def normalised_costs(m: dict, reference: str, step: float, fmu_dir: Path, cache_dir=None) -> dict:
+    """P, MW, PW: the run's mean costs over those of the reference run; TOT = P + MW + PW."""
+    from .batch import DEFAULT_CACHE, RunSpec, cached_run
+    ref = cached_run(RunSpec(reference, (), step), Path(fmu_dir), cache_dir or DEFAULT_CACHE)
+    if ref["status"] != "ok":
+        return {}
+    r = ref["metrics"]
+    out = {k: m[f"J_{k}"] / r[f"J_{k}"] if r[f"J_{k}"] > 0 else float("nan") for k in ("P", "MW", "PW")}
+    out["TOT"] = out["P"] + out["MW"] + out["PW"]
+    out["reference_run"] = reference
+    return out
 
 
 def _write_summary(out: Path, summary: dict):

@@ -29,7 +29,8 @@ FMU_OF = {"driver": "DriverNMS.fmu", "steering": "SteeringSystem.fmu", "vehicle"
 
 SCENARIO_KEYS = {"name": str, "description": str, "thesis": str, "duration": float, "step": float,
                  "output_interval": float, "road": str, "internal_model_copy": str,
-                 "cocontraction_time_factor": (str, float), "amplitude_window": float}
+                 "cocontraction_time_factor": (str, float), "amplitude_window": float,
+                 "reference": str}
 REQUIRED = ("name", "description", "thesis", "duration")
 POSITIVE = {"vx", "m", "Iz", "a", "b", "J_s", "m_r", "r_swr", "i_sw", "e", "J_arm", "T_limit",
             "f_act", "f_butterworth", "tau_visual", "n_visual_stages", "K_cont", "beta_act"}
@@ -54,6 +55,7 @@ class Scenario:
     internal_model_copy: str = "adapted"
     cocontraction_time_factor: object = 1.0
     amplitude_window: float | None = None
+    reference: str | None = None      # scenario whose costs normalise P, MW, PW (SPEC D9)
     parameters: dict = field(default_factory=lambda: {k: {} for k in INSTANCES})
     inputs: list = field(default_factory=list)
 
@@ -195,18 +197,23 @@ def _check_input(entry, where, fieldname):
 
 
 def apply_overrides(sc: Scenario, sets: list[str]):
-    """--set INSTANCE.PARAM=VALUE (VALUE as a TOML literal, else a string)."""
+    """--set INSTANCE.PARAM=VALUE or scenario.KEY=VALUE (VALUE as a TOML literal, else a string)."""
     for item in sets:
         lhs, eq, rhs = item.partition("=")
         inst, _, key = lhs.strip().partition(".")
-        if not eq or inst not in INSTANCES or not key:
+        if not eq or inst not in (*INSTANCES, "scenario") or not key:
             raise UserError("--set", item, "expected INSTANCE.PARAM=VALUE",
-                            f"e.g. --set driver.u_cc=0.5 (instances: {', '.join(INSTANCES)})")
+                            f"e.g. --set driver.u_cc=0.5 (instances: {', '.join(INSTANCES)}, or scenario)")
         try:
             value = tomllib.loads(f"v = {rhs.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             value = rhs.strip()
-        set_parameter(sc, inst, key, value, "--set", lhs.strip())
+        if inst == "scenario":
+            if key not in SCENARIO_KEYS or key == "name":
+                _unknown("--set", lhs.strip(), key, set(SCENARIO_KEYS) - {"name"})
+            setattr(sc, key, _check_type(value, SCENARIO_KEYS[key], "--set", lhs.strip()))
+        else:
+            set_parameter(sc, inst, key, value, "--set", lhs.strip())
 
 
 def check_step(sc: Scenario, step: float | None):

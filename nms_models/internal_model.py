@@ -147,18 +147,22 @@ def vehicle_only_inverse_model(f_cut: float, **plant) -> LinearSystem:
     return inverse_model(steering_vehicle(**plant), f_cut, {"th_sw": 0, "w_sw": 1, "th_ref": 0, "w_ref": 1})
 
 
-def fit_second_order(full: LinearSystem, f_lo: float = 0.01, f_hi: float = 0.5, B_min: float = 1e-3):
-    """"second_order": K + B s + J s^2 fitted to the full inverse H at low frequency. K is the
-    static gain H(0); J and B come from linear least squares on 40 log-spaced points from
-    f_lo to f_hi Hz, real part K - J w^2, imaginary part B w, with B >= B_min enforced: the
-    full inverse of the Table 2 system has B of about -0.22 Nm s/rad there (its zeros are the
-    unstable pair of SPEC H2), which a naive fit would copy. Returns (K, B, J)."""
-    w = 2 * np.pi * np.logspace(np.log10(f_lo), np.log10(f_hi), 40)
-    H = full.frequency_response(w)[0, 0]
+def fit_second_order(full: LinearSystem, f_lo: float = 0.01, f_hi: float = 2.0, B_min: float = 1e-3):
+    """"second_order": K + B s + J s^2 fitted to the full inverse H (thesis Fig. 27: a Bode
+    plot). K is the static gain H(0); B and J minimise the squared log-magnitude error on 60
+    log-spaced points from f_lo to f_hi Hz (the manoeuvre band), with B >= B_min. A fit of
+    real and imaginary parts cannot work: at low frequency H behaves as a negative damping of
+    about -0.22 Nm s/rad (its zeros are the unstable pair of SPEC H2), which a mass-spring-
+    damper cannot have. Returns (K, B, J); Table 2 values give (0.93, 0.21, 0.40)."""
+    from scipy.optimize import least_squares
+    w = 2 * np.pi * np.logspace(np.log10(f_lo), np.log10(f_hi), 60)
+    H = np.abs(full.frequency_response(w)[0, 0])
     K = float(full.frequency_response([0.0])[0, 0, 0].real)
-    J = float(np.sum((K - H.real) * w ** 2) / np.sum(w ** 4))
-    B = max(float(np.sum(H.imag * w) / np.sum(w ** 2)), B_min)
-    return K, B, J
+
+    def residual(x):
+        return np.log(np.abs(K + 1j * x[0] * w - x[1] * w ** 2)) - np.log(H)
+    B, J = least_squares(residual, [0.5, 0.3], bounds=([B_min, 0.0], [np.inf, np.inf])).x
+    return K, float(B), float(J)
 
 
 def polynomial_inverse_model(K: float, B: float, J: float, f_cut: float) -> LinearSystem:

@@ -89,6 +89,7 @@ def test_reduced_models_keep_the_static_gain_and_positive_damping():
     assert H.imag < 0                                     # what a naive fit would copy
     assert K == pytest.approx(full.frequency_response([0.0])[0, 0, 0].real)
     assert B >= 1e-3 and J > 0
+    assert (K, B, J) == pytest.approx((0.929, 0.21, 0.40), abs=0.01)
     for kind in ("second_order", "zeroth_order", "vehicle_only"):
         im = make_internal_model(kind, G, 100.0, PLANT)
         assert np.linalg.eigvals(im.A).real.max() < 0

@@ -1,0 +1,195 @@
+"""`cosim sweep SWEEPFILE --out DIR`: the sensitivity table of thesis 6.5 (Table 6) and its kin.
+
+A sweep file names environments (base scenarios), plant scenarios (--set overrides on
+them) and parameters with values; every (plant, parameter, value, environment) is one run.
+Costs are normalised by each environment's reference run (Table 1 values, SPEC D9) and
+coloured against the plant scenario's own reference row, as the thesis does.
+
+    [sweep]        name, description, thesis
+    [[environment]] name, label, scenario
+    [[plant]]      name, label, set = ["INSTANCE.PARAM=VALUE", ...]
+    [[parameter]]  name, label, target = "driver.u_cc", values = [...], reference = 0.0
+"""
+from __future__ import annotations
+
+import csv
+import html
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from .batch import Batch, RunSpec
+from .errors import UserError
+from .scenario import read_toml, resolve
+
+COSTS = ("P", "MW", "PW", "TOT")
+FIELDS = {"sweep": {"name": str, "description": str, "thesis": str},
+          "environment": {"name": str, "label": str, "scenario": str},
+          "plant": {"name": str, "label": str, "set": list},
+          "parameter": {"name": str, "label": str, "target": str, "values": list, "reference": float}}
+
+
+@dataclass
+class Sweep:
+    name: str
+    description: str
+    thesis: str
+    environments: list
+    plants: list
+    parameters: list
+
+
+def load(path: str) -> Sweep:
+    where = str(path)
+    data = read_toml(Path(path), "sweep")
+    for table in data:
+        if table not in FIELDS:
+            raise UserError(where, table, "unknown table", f"use {', '.join(FIELDS)}")
+    head = _check(data.get("sweep"), "sweep", where)
+    lists = {}
+    for table in ("environment", "plant", "parameter"):
+        entries = data.get(table)
+        if not isinstance(entries, list) or not entries:
+            raise UserError(where, table, "missing", f"add at least one [[{table}]]")
+        lists[table] = [_check(e, f"{table}[{i}]", where, FIELDS[table]) for i, e in enumerate(entries)]
+    for i, env in enumerate(lists["environment"]):
+        if not resolve(env["scenario"]).is_file():
+            raise UserError(where, f"environment[{i}].scenario", f"no scenario '{env['scenario']}'",
+                            "name one from 'cosim list' or a TOML path")
+    for i, par in enumerate(lists["parameter"]):
+        if par["reference"] not in par["values"]:
+            raise UserError(where, f"parameter[{i}].reference", "is not one of the values", "add it to values")
+    return Sweep(head["name"], head["description"], head["thesis"], lists["environment"], lists["plant"],
+                 lists["parameter"])
+
+
+def _check(entry, fieldname, where, fields=FIELDS["sweep"]):
+    if not isinstance(entry, dict):
+        raise UserError(where, fieldname, "missing or not a table", f"add [{fieldname}]")
+    for key in entry:
+        if key not in fields:
+            raise UserError(where, f"{fieldname}.{key}", "unknown key", f"allowed: {', '.join(fields)}")
+    for key, typ in fields.items():
+        if key not in entry:
+            raise UserError(where, f"{fieldname}.{key}", "missing", f"add {key}")
+        value = entry[key]
+        if typ is float and isinstance(value, int) and not isinstance(value, bool):
+            entry[key] = float(value)
+        elif not isinstance(value, typ):
+            raise UserError(where, f"{fieldname}.{key}", f"expected {typ.__name__}", f"write a {typ.__name__}")
+    return entry
+
+
+def _literal(value) -> str:
+    return json.dumps(value) if isinstance(value, str) else repr(value)
+
+
+def specs(sweep: Sweep):
+    """(row keys, RunSpec) for every cell, in table order."""
+    for plant in sweep.plants:
+        for par in sweep.parameters:
+            for value in par["values"]:
+                for env in sweep.environments:
+                    sets = tuple(plant["set"]) + (f"{par['target']}={_literal(value)}",)
+                    yield (plant["name"], par["name"], value, env["name"]), RunSpec(env["scenario"], sets)
+
+
+def run(sweep: Sweep, batch: Batch) -> list[dict]:
+    """Tidy rows: plant, parameter, value, environment, status, J_*, P, MW, PW, TOT."""
+    cells = list(specs(sweep))
+    references = {env["name"]: RunSpec(env["scenario"]) for env in sweep.environments}
+    futures = [batch.submit(spec) for _, spec in cells]
+    ref_results = {name: batch.submit(spec).result() for name, spec in references.items()}
+    rows = []
+    for ((plant, par, value, env), _), fut in zip(cells, futures):
+        res = fut.result()
+        row = {"plant": plant, "parameter": par, "value": value, "environment": env, "status": res["status"]}
+        ref = ref_results[env]
+        if res["status"] == "ok" and ref["status"] == "ok":
+            m, r = res["metrics"], ref["metrics"]
+            for k in ("J_P", "J_MW", "J_PW", "cocontraction_time_factor_e"):
+                row[k] = m[k]
+            for k in ("P", "MW", "PW"):
+                row[k] = m[f"J_{k}"] / r[f"J_{k}"]
+            row["TOT"] = row["P"] + row["MW"] + row["PW"]
+        rows.append(row)
+    return rows
+
+
+def write(sweep: Sweep, rows: list[dict], out: Path):
+    out.mkdir(parents=True, exist_ok=True)
+    keys = ["plant", "parameter", "value", "environment", "status", "J_P", "J_MW", "J_PW",
+            "cocontraction_time_factor_e", *COSTS]
+    with open(out / "results.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k, "") for k in keys})
+    (out / "results.json").write_text(json.dumps({"sweep": sweep.name, "thesis": sweep.thesis, "rows": rows},
+                                                 indent=1))
+    table = layout(sweep, rows)
+    (out / "table.md").write_text(render_markdown(sweep, table))
+    (out / "table.html").write_text(render_html(sweep, table))
+
+
+def layout(sweep: Sweep, rows: list[dict]):
+    """[(plant label, parameter label, value, is_ref, {env: {cost: (text, colour)}})] in table order.
+    Colour: 'better' when 10 % or more below the plant scenario's reference row, 'worse' when
+    10 % or more above (thesis Table 6)."""
+    by = {(r["plant"], r["parameter"], r["value"], r["environment"]): r for r in rows}
+    out = []
+    for plant in sweep.plants:
+        ref_par = sweep.parameters[0]
+        for par in sweep.parameters:
+            for value in par["values"]:
+                cells = {}
+                for env in sweep.environments:
+                    r = by[(plant["name"], par["name"], value, env["name"])]
+                    ref = by[(plant["name"], ref_par["name"], ref_par["reference"], env["name"])]
+                    cells[env["name"]] = {c: _cell(r, ref, c) for c in COSTS}
+                out.append((plant["label"], par["label"], value, value == par["reference"], cells))
+    return out
+
+
+def _cell(r, ref, cost):
+    if r["status"] != "ok":
+        return "Uncontr.", "uncontr"
+    v = r[cost]
+    colour = ""
+    if ref["status"] == "ok" and ref[cost] > 0:
+        colour = "better" if v <= 0.9 * ref[cost] else "worse" if v >= 1.1 * ref[cost] else ""
+    return f"{v:.4g}", colour
+
+
+def render_markdown(sweep: Sweep, table) -> str:
+    envs = sweep.environments
+    head = "| scenario | variable | value | " + " | ".join(f"{e['label']} {c}" for e in envs for c in COSTS) + " |"
+    lines = [f"# {sweep.name}: {sweep.description} ({sweep.thesis})", "",
+             "Cells: normalised by the environment's reference run; **bold** = 10 % or more better, "
+             "_italic_ = 10 % or more worse than the scenario's reference row.", "", head,
+             "|" + "---|" * (3 + 4 * len(envs))]
+    for plant, par, value, is_ref, cells in table:
+        vals = []
+        for e in envs:
+            for c in COSTS:
+                text, colour = cells[e["name"]][c]
+                vals.append(f"**{text}**" if colour == "better" else f"_{text}_" if colour == "worse" else text)
+        lines.append(f"| {plant} | {par} | {value}{' = ref' if is_ref else ''} | " + " | ".join(vals) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def render_html(sweep: Sweep, table) -> str:
+    envs = sweep.environments
+    style = ("table{border-collapse:collapse;font:13px sans-serif}td,th{border:1px solid #999;padding:2px 6px;"
+             "text-align:right}.better{background:#9f9}.worse{background:#f99}.uncontr{background:#ddd}")
+    rows = ["<tr><th>scenario</th><th>variable</th><th>value</th>" +
+            "".join(f"<th colspan=4>{html.escape(e['label'])}</th>" for e in envs) + "</tr>",
+            "<tr><th></th><th></th><th></th>" + "".join(f"<th>{c}</th>" for _ in envs for c in COSTS) + "</tr>"]
+    for plant, par, value, is_ref, cells in table:
+        tds = "".join(f"<td class='{cells[e['name']][c][1]}'>{cells[e['name']][c][0]}</td>" for e in envs for c in COSTS)
+        rows.append(f"<tr><td>{html.escape(plant)}</td><td>{html.escape(par)}</td>"
+                    f"<td>{value}{' = ref' if is_ref else ''}</td>{tds}</tr>")
+    return (f"<!doctype html><meta charset=utf-8><title>{html.escape(sweep.name)}</title><style>{style}</style>"
+            f"<h1>{html.escape(sweep.name)}</h1><p>{html.escape(sweep.description)} ({html.escape(sweep.thesis)})."
+            " Green: 10 % or more better, red: 10 % or more worse than the scenario's reference row.</p>"
+            f"<table>{''.join(rows)}</table>\n")
