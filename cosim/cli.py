@@ -32,6 +32,9 @@ def main(argv=None) -> int:
         c.add_argument("file")
         c.add_argument("--out", required=True, help="output directory")
         _batch_options(c)
+    rp = sub.add_parser("report", help="reproduce chapters 5-7 beside the thesis (HTML + Markdown)")
+    rp.add_argument("--out", default="report", help="output directory (default report/)")
+    _batch_options(rp)
     args = parser.parse_args(argv)
     try:
         return _dispatch(args)
@@ -90,6 +93,14 @@ def _dispatch(args) -> int:
         optimize.write(spec, optima, Path(args.out))
         print(f"{spec.name}: {len(optima)} optima, {stats[0]} runs computed, {stats[1]} from the cache, "
               f"{time.perf_counter() - t0:.1f} s -> {args.out}")
+        return 0
+    if args.command == "report":
+        from . import report
+        from .runner import DEFAULT_FMU_DIR
+        with _batch(args) as batch:
+            r = report.build(Path(args.out), Path(args.fmus) if args.fmus else DEFAULT_FMU_DIR, batch)
+        counts = {v: sum(1 for _, x, _, _ in r["verdicts"] if x == v) for v in ("holds", "does not hold", "not comparable")}
+        print(f"report: {args.out}/index.html in {r['wall']:.0f} s; claims {counts}; Table 6 {r['counts']}")
         return 0
     from . import runner
     sc = scenarios.load(args.scenario)

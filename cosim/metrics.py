@@ -37,5 +37,21 @@ def compute(data: dict, road, status: str, e_setting, amplitude_window=None) -> 
     m["cocontraction_time_factor_e"] = e
     m["J_P"] = float(np.mean(y_err ** 2))                                                    # eq. 22a
     m["J_MW"] = float(np.mean((data["driver.T_brain"] + data["driver.T_reflex"]) ** 2))       # eq. 23a
-    m["J_PW"] = float(np.mean((data["driver.T_muscle"] + e * data["driver.T_cocontraction"]) ** 2))  # 24a, 25
+    Tm, Tcc = data["driver.T_muscle"], data["driver.T_cocontraction"]
+    m["J_PW"] = float(np.mean((Tm + e * Tcc) ** 2))                                         # eq. 24a, 25
+    # J_PW for any e: mean(Tm^2) + 2 e mean(Tm Tcc) + e^2 mean(Tcc^2), see normalised()
+    m["J_PW_terms"] = [float(np.mean(Tm * Tm)), float(np.mean(Tm * Tcc)), float(np.mean(Tcc * Tcc))]
     return m
+
+
+def normalised(m: dict, ref: dict) -> dict:
+    """P, MW, PW and TOT (eq. 22b-26): a run's mean costs over its reference run's. Both PW use
+    the reference run's co-contraction time factor e, as the thesis fixes e per condition
+    (Table 5); re-measuring e in every run would let its sampling noise decide PW optima."""
+    e = ref["cocontraction_time_factor_e"]
+    a, b, c = m["J_PW_terms"]
+    ra, rb, rc = ref["J_PW_terms"]
+    out = {"P": m["J_P"] / ref["J_P"], "MW": m["J_MW"] / ref["J_MW"],
+           "PW": (a + 2 * e * b + e * e * c) / (ra + 2 * e * rb + e * e * rc)}
+    out["TOT"] = out["P"] + out["MW"] + out["PW"]
+    return out

@@ -68,11 +68,7 @@ def normalised_costs(m: dict, reference: str, step: float, fmu_dir: Path, cache_
     ref = cached_run(RunSpec(reference, (), step), Path(fmu_dir), cache_dir or DEFAULT_CACHE)
     if ref["status"] != "ok":
         return {}
-    r = ref["metrics"]
-    out = {k: m[f"J_{k}"] / r[f"J_{k}"] if r[f"J_{k}"] > 0 else float("nan") for k in ("P", "MW", "PW")}
-    out["TOT"] = out["P"] + out["MW"] + out["PW"]
-    out["reference_run"] = reference
-    return out
+    return {**metrics.normalised(m, ref["metrics"]), "reference_run": reference}
 
 
 def _write_summary(out: Path, summary: dict):

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .batch import Batch, RunSpec
+from .metrics import normalised
 from .errors import UserError
 from .scenario import read_toml, resolve
 
@@ -106,12 +107,10 @@ def run(sweep: Sweep, batch: Batch) -> list[dict]:
         row = {"plant": plant, "parameter": par, "value": value, "environment": env, "status": res["status"]}
         ref = ref_results[env]
         if res["status"] == "ok" and ref["status"] == "ok":
-            m, r = res["metrics"], ref["metrics"]
+            m = res["metrics"]
             for k in ("J_P", "J_MW", "J_PW", "cocontraction_time_factor_e"):
                 row[k] = m[k]
-            for k in ("P", "MW", "PW"):
-                row[k] = m[f"J_{k}"] / r[f"J_{k}"]
-            row["TOT"] = row["P"] + row["MW"] + row["PW"]
+            row.update(normalised(m, ref["metrics"]))
         rows.append(row)
     return rows
 

@@ -1,0 +1,186 @@
+"""`cosim optimize OPTFILE --out DIR`: one-parameter optima per environment and driver mood
+(thesis 6.6, Figs. 31-35; chapter 7, Figs. 37, 39, 40).
+
+For each environment and parameter, a grid over the bounds is run first (in parallel); a
+mood whose cost is flat over the grid is "indifferent" (the thesis' negative bars), else
+scipy's bounded scalar minimiser refines around the best grid point. All four moods draw
+on one evaluation cache: a point any mood asked for is never run twice. A run that is
+uncontrollable costs PENALTY.
+
+    [optimize]       name, description, thesis, base_set = [...], moods = ["P", "MW", "PW", "TOT"]
+    [[environment]]  name, label, scenario
+    [[parameter]]    name, label, target, bounds = [lo, hi]
+"""
+from __future__ import annotations
+
+import csv
+import json
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from .batch import Batch, RunSpec
+from .metrics import normalised
+from .errors import UserError
+from .scenario import read_toml, resolve
+from .sweep import _literal
+
+PENALTY = 1e6
+GRID = 9
+FLAT = 1e-3          # relative spread below which a cost is indifferent
+MOODS = ("P", "MW", "PW", "TOT")
+FIELDS = {"optimize": {"name": str, "description": str, "thesis": str, "base_set": list, "moods": list},
+          "environment": {"name": str, "label": str, "scenario": str},
+          "parameter": {"name": str, "label": str, "target": str, "bounds": list}}
+
+
+@dataclass
+class Optimisation:
+    name: str
+    description: str
+    thesis: str
+    base_set: list
+    moods: list
+    environments: list
+    parameters: list
+
+
+def load(path: str) -> Optimisation:
+    where = str(path)
+    data = read_toml(Path(path), "optimize")
+    for table in data:
+        if table not in FIELDS:
+            raise UserError(where, table, "unknown table", f"use {', '.join(FIELDS)}")
+    tables = {}
+    for table, fields in FIELDS.items():
+        entries = data.get(table)
+        entries = [entries] if table == "optimize" else entries
+        if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
+            raise UserError(where, table, "missing", f"add [{table}]" if table == "optimize" else f"add [[{table}]]")
+        for i, e in enumerate(entries):
+            for key in e:
+                if key not in fields:
+                    raise UserError(where, f"{table}[{i}].{key}", "unknown key", f"allowed: {', '.join(fields)}")
+            for key, typ in fields.items():
+                if not isinstance(e.get(key), typ):
+                    raise UserError(where, f"{table}[{i}].{key}", f"missing or not a {typ.__name__}", f"add {key}")
+        tables[table] = entries
+    head = tables["optimize"][0]
+    for m in head["moods"]:
+        if m not in MOODS:
+            raise UserError(where, "optimize.moods", f"unknown mood {m!r}", f"use {', '.join(MOODS)}")
+    for i, p in enumerate(tables["parameter"]):
+        b = p["bounds"]
+        if len(b) != 2 or not all(isinstance(x, (int, float)) for x in b) or not b[0] < b[1]:
+            raise UserError(where, f"parameter[{i}].bounds", f"{b!r} is not [lo, hi] with lo < hi", "e.g. [0.0, 1.0]")
+    for i, env in enumerate(tables["environment"]):
+        if not resolve(env["scenario"]).is_file():
+            raise UserError(where, f"environment[{i}].scenario", f"no scenario '{env['scenario']}'",
+                            "name one from 'cosim list'")
+    return Optimisation(head["name"], head["description"], head["thesis"], head["base_set"], head["moods"],
+                        tables["environment"], tables["parameter"])
+
+
+class Costs:
+    """Mood costs of one (environment, parameter) as a function of the parameter value;
+    thread-safe and cached, normalised by the environment's reference run (SPEC D9)."""
+
+    def __init__(self, batch: Batch, opt: Optimisation, env: dict, par: dict):
+        self.batch, self.opt, self.env, self.par = batch, opt, env, par
+        self.ref = batch.submit(RunSpec(env["scenario"])).result()
+        self.points: dict[float, dict] = {}
+        self._lock = threading.Lock()
+
+    def spec(self, x: float) -> RunSpec:
+        return RunSpec(self.env["scenario"], tuple(self.opt.base_set) + (f"{self.par['target']}={_literal(x)}",))
+
+    def prefetch(self, xs):
+        for x in xs:
+            self.batch.submit(self.spec(float(x)))
+
+    def __call__(self, x: float, mood: str) -> float:
+        x = round(float(x), 12)
+        res = self.batch.submit(self.spec(x)).result()
+        cost = self._mood(res, mood)
+        with self._lock:
+            self.points.setdefault(x, {})[mood] = cost
+        return cost
+
+    def _mood(self, res: dict, mood: str) -> float:
+        if res["status"] != "ok" or self.ref["status"] != "ok":
+            return PENALTY
+        return normalised(res["metrics"], self.ref["metrics"])[mood]
+
+
+def optimise_one(costs: Costs, mood: str) -> dict:
+    lo, hi = costs.par["bounds"]
+    grid = np.linspace(lo, hi, GRID)
+    values = np.array([costs(x, mood) for x in grid])
+    finite = values[values < PENALTY]
+    result = {"environment": costs.env["name"], "mood": mood, "parameter": costs.par["name"]}
+    if len(finite) == len(values) and np.ptp(values) <= FLAT * max(np.mean(np.abs(values)), 1e-12):
+        return {**result, "optimum": "indifferent", "cost": float(np.mean(values))}
+    i = int(np.argmin(values))
+    a, b = grid[max(i - 1, 0)], grid[min(i + 1, GRID - 1)]
+    sol = minimize_scalar(lambda x: costs(x, mood), bounds=(a, b), method="bounded",
+                          options={"xatol": 0.01 * (hi - lo), "maxiter": 10})
+    x, f = (float(sol.x), float(sol.fun)) if sol.fun <= values[i] else (float(grid[i]), float(values[i]))
+    if f >= PENALTY:
+        return {**result, "optimum": "uncontrollable", "cost": None}
+    return {**result, "optimum": x, "cost": f}
+
+
+def run(opt: Optimisation, batch: Batch) -> list[dict]:
+    """One optimum per (environment, parameter, mood); grids of all pairs go out together."""
+    pairs = [Costs(batch, opt, env, par) for env in opt.environments for par in opt.parameters]
+    for c in pairs:
+        c.prefetch(np.linspace(*c.par["bounds"], GRID))
+    jobs = [(c, mood) for c in pairs for mood in opt.moods]
+    with ThreadPoolExecutor(max_workers=max(4, 2 * len(opt.moods))) as pool:
+        return list(pool.map(lambda job: optimise_one(*job), jobs))
+
+
+def write(opt: Optimisation, optima: list[dict], out: Path):
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "optima.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["environment", "mood", "parameter", "optimum", "cost"])
+        w.writeheader()
+        w.writerows(optima)
+    (out / "optima.json").write_text(json.dumps({"optimisation": opt.name, "thesis": opt.thesis,
+                                                 "optima": optima}, indent=1))
+    plot_bars(opt, optima, out)
+
+
+def plot_bars(opt: Optimisation, optima: list[dict], out: Path):
+    """Thesis Figs. 31-35 / 37, 39, 40: optimum per environment (groups) and mood (bars);
+    indifferent moods as a short negative bar, uncontrollable ones as a cross."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    for par in opt.parameters:
+        lo, hi = par["bounds"]
+        fig, ax = plt.subplots(figsize=(7, 3.8))
+        width = 0.8 / len(opt.moods)
+        for j, mood in enumerate(opt.moods):
+            for i, env in enumerate(opt.environments):
+                o = next(r for r in optima if r["environment"] == env["name"] and r["mood"] == mood
+                         and r["parameter"] == par["name"])
+                x = i + (j - (len(opt.moods) - 1) / 2) * width
+                if o["optimum"] == "indifferent":
+                    ax.bar(x, -0.05 * (hi - lo), width, color=f"C{j}", hatch="//", alpha=0.6)
+                elif o["optimum"] == "uncontrollable":
+                    ax.plot(x, 0, "kx")
+                else:
+                    ax.bar(x, o["optimum"], width, color=f"C{j}", label=mood if i == 0 else None)
+        ax.set_xticks(range(len(opt.environments)), [e["label"] for e in opt.environments])
+        ax.set(ylabel=par["label"], ylim=(-0.1 * (hi - lo), hi * 1.05),
+               title=f"{opt.name}: optimal {par['label']} ({opt.thesis})")
+        ax.legend(title="mood", fontsize=8)
+        ax.grid(axis="y", alpha=.3)
+        fig.tight_layout()
+        fig.savefig(out / f"optimum_{par['name']}.png", dpi=110)
+        plt.close(fig)
