@@ -176,4 +176,8 @@ EXPLANATIONS = {
         "ours: fitted to the Bode magnitude of the full inverse (K = 0.93, B = 0.21, J = 0.40) the "
         "2nd-order model leaves the 2.17 Hz activation lag and the arm inertia uncompensated; with the "
         "0.16 s lag inside the visual loop the driver loses the car. The thesis does not give its fit.",
+    "6.6|Disturbances need a lower lateral-error gain than the lane change (P)":
+        "our model: under the 5000 N pulse P keeps improving up to P_y = 12 rad/m (measured), the small "
+        "commands never saturate the limiter; the lane change fails near 12 rad/m through limiter "
+        "saturation. Within the bounds [0, 4] both optima sit at the upper bound.",
 }

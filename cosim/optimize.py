@@ -161,9 +161,10 @@ def plot_bars(opt: Optimisation, optima: list[dict], out: Path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
     for par in opt.parameters:
         lo, hi = par["bounds"]
-        fig, ax = plt.subplots(figsize=(7, 3.8))
+        fig, ax = plt.subplots(figsize=(7.5, 4))
         width = 0.8 / len(opt.moods)
         for j, mood in enumerate(opt.moods):
             for i, env in enumerate(opt.environments):
@@ -175,11 +176,15 @@ def plot_bars(opt: Optimisation, optima: list[dict], out: Path):
                 elif o["optimum"] == "uncontrollable":
                     ax.plot(x, 0, "kx")
                 else:
-                    ax.bar(x, o["optimum"], width, color=f"C{j}", label=mood if i == 0 else None)
-        ax.set_xticks(range(len(opt.environments)), [e["label"] for e in opt.environments])
+                    ax.bar(x, o["optimum"], width, color=f"C{j}")
+                    ax.plot([x - width / 2, x + width / 2], [o["optimum"]] * 2, color=f"C{j}", lw=2.5)
+        handles = [Patch(color=f"C{j}", label=m) for j, m in enumerate(opt.moods)] + \
+            [Patch(facecolor="white", edgecolor="grey", hatch="//", label="indifferent")]
+        ax.set_xticks(range(len(opt.environments)), [e["label"].replace(", ", "\n") for e in opt.environments],
+                      fontsize=8)
         ax.set(ylabel=par["label"], ylim=(-0.1 * (hi - lo), hi * 1.05),
                title=f"{opt.name}: optimal {par['label']} ({opt.thesis})")
-        ax.legend(title="mood", fontsize=8)
+        ax.legend(handles=handles, title="mood", fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
         ax.grid(axis="y", alpha=.3)
         fig.tight_layout()
         fig.savefig(out / f"optimum_{par['name']}.png", dpi=110)
