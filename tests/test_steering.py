@@ -5,7 +5,6 @@ import pytest
 from nms_models import parameters as P
 from nms_models.internal_model import arm_steering_vehicle, steering_vehicle
 from nms_models.steering import SteeringStepper, steering_system
-from nms_models.vehicle import BicycleVehicle
 
 STEER = P.values(P.STEERING)
 VEH = P.values(P.VEHICLE)
