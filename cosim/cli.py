@@ -70,29 +70,18 @@ def _dispatch(args) -> int:
         for name, thesis, description in scenarios.list_scenarios():
             print(f"{name:28s} {thesis:14s} {description}")
         return 0
-    if args.command == "sweep":
+    if args.command in ("sweep", "optimize"):
+        import importlib
         import time
-        from . import sweep
-        spec = sweep.load(args.file)
+        module = importlib.import_module(f".{args.command}", __package__)   # load, run, write
+        spec = module.load(args.file)
         t0 = time.perf_counter()
         with _batch(args) as batch:
-            rows = sweep.run(spec, batch)
+            results = module.run(spec, batch)
             stats = (batch.computed, batch.cached)
-        sweep.write(spec, rows, Path(args.out))
-        print(f"{spec.name}: {len(rows)} cells, {stats[0]} runs computed, {stats[1]} from the cache, "
-              f"{time.perf_counter() - t0:.1f} s -> {args.out}")
-        return 0
-    if args.command == "optimize":
-        import time
-        from . import optimize
-        spec = optimize.load(args.file)
-        t0 = time.perf_counter()
-        with _batch(args) as batch:
-            optima = optimize.run(spec, batch)
-            stats = (batch.computed, batch.cached)
-        optimize.write(spec, optima, Path(args.out))
-        print(f"{spec.name}: {len(optima)} optima, {stats[0]} runs computed, {stats[1]} from the cache, "
-              f"{time.perf_counter() - t0:.1f} s -> {args.out}")
+        module.write(spec, results, Path(args.out))
+        print(f"{spec.name}: {len(results)} {'cells' if args.command == 'sweep' else 'optima'}, {stats[0]} runs "
+              f"computed, {stats[1]} from the cache, {time.perf_counter() - t0:.1f} s -> {args.out}")
         return 0
     if args.command == "report":
         from . import report

@@ -26,8 +26,7 @@ from scipy.optimize import minimize_scalar
 from .batch import Batch, RunSpec
 from .metrics import normalised
 from .errors import UserError
-from .scenario import read_toml, resolve
-from .sweep import _literal
+from .studies import literal, read_study
 
 PENALTY = 1e6
 GRID = 9
@@ -50,26 +49,8 @@ class Optimisation:
 
 
 def load(path: str) -> Optimisation:
+    head, tables = read_study(path, "optimize", FIELDS)
     where = str(path)
-    data = read_toml(Path(path), "optimize")
-    for table in data:
-        if table not in FIELDS:
-            raise UserError(where, table, "unknown table", f"use {', '.join(FIELDS)}")
-    tables = {}
-    for table, fields in FIELDS.items():
-        entries = data.get(table)
-        entries = [entries] if table == "optimize" else entries
-        if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
-            raise UserError(where, table, "missing", f"add [{table}]" if table == "optimize" else f"add [[{table}]]")
-        for i, e in enumerate(entries):
-            for key in e:
-                if key not in fields:
-                    raise UserError(where, f"{table}[{i}].{key}", "unknown key", f"allowed: {', '.join(fields)}")
-            for key, typ in fields.items():
-                if not isinstance(e.get(key), typ):
-                    raise UserError(where, f"{table}[{i}].{key}", f"missing or not a {typ.__name__}", f"add {key}")
-        tables[table] = entries
-    head = tables["optimize"][0]
     for m in head["moods"]:
         if m not in MOODS:
             raise UserError(where, "optimize.moods", f"unknown mood {m!r}", f"use {', '.join(MOODS)}")
@@ -77,10 +58,6 @@ def load(path: str) -> Optimisation:
         b = p["bounds"]
         if len(b) != 2 or not all(isinstance(x, (int, float)) for x in b) or not b[0] < b[1]:
             raise UserError(where, f"parameter[{i}].bounds", f"{b!r} is not [lo, hi] with lo < hi", "e.g. [0.0, 1.0]")
-    for i, env in enumerate(tables["environment"]):
-        if not resolve(env["scenario"]).is_file():
-            raise UserError(where, f"environment[{i}].scenario", f"no scenario '{env['scenario']}'",
-                            "name one from 'cosim list'")
     return Optimisation(head["name"], head["description"], head["thesis"], head["base_set"], head["moods"],
                         tables["environment"], tables["parameter"])
 
@@ -96,7 +73,7 @@ class Costs:
         self._lock = threading.Lock()
 
     def spec(self, x: float) -> RunSpec:
-        return RunSpec(self.env["scenario"], tuple(self.opt.base_set) + (f"{self.par['target']}={_literal(x)}",))
+        return RunSpec(self.env["scenario"], tuple(self.opt.base_set) + (f"{self.par['target']}={literal(x)}",))
 
     def prefetch(self, xs):
         for x in xs:

@@ -21,7 +21,7 @@ from pathlib import Path
 from .batch import Batch, RunSpec
 from .metrics import normalised
 from .errors import UserError
-from .scenario import read_toml, resolve
+from .studies import literal, read_study
 
 COSTS = ("P", "MW", "PW", "TOT")
 FIELDS = {"sweep": {"name": str, "description": str, "thesis": str},
@@ -41,48 +41,12 @@ class Sweep:
 
 
 def load(path: str) -> Sweep:
-    where = str(path)
-    data = read_toml(Path(path), "sweep")
-    for table in data:
-        if table not in FIELDS:
-            raise UserError(where, table, "unknown table", f"use {', '.join(FIELDS)}")
-    head = _check(data.get("sweep"), "sweep", where)
-    lists = {}
-    for table in ("environment", "plant", "parameter"):
-        entries = data.get(table)
-        if not isinstance(entries, list) or not entries:
-            raise UserError(where, table, "missing", f"add at least one [[{table}]]")
-        lists[table] = [_check(e, f"{table}[{i}]", where, FIELDS[table]) for i, e in enumerate(entries)]
-    for i, env in enumerate(lists["environment"]):
-        if not resolve(env["scenario"]).is_file():
-            raise UserError(where, f"environment[{i}].scenario", f"no scenario '{env['scenario']}'",
-                            "name one from 'cosim list' or a TOML path")
+    head, lists = read_study(path, "sweep", FIELDS)
     for i, par in enumerate(lists["parameter"]):
         if par["reference"] not in par["values"]:
-            raise UserError(where, f"parameter[{i}].reference", "is not one of the values", "add it to values")
+            raise UserError(str(path), f"parameter[{i}].reference", "is not one of the values", "add it to values")
     return Sweep(head["name"], head["description"], head["thesis"], lists["environment"], lists["plant"],
                  lists["parameter"])
-
-
-def _check(entry, fieldname, where, fields=FIELDS["sweep"]):
-    if not isinstance(entry, dict):
-        raise UserError(where, fieldname, "missing or not a table", f"add [{fieldname}]")
-    for key in entry:
-        if key not in fields:
-            raise UserError(where, f"{fieldname}.{key}", "unknown key", f"allowed: {', '.join(fields)}")
-    for key, typ in fields.items():
-        if key not in entry:
-            raise UserError(where, f"{fieldname}.{key}", "missing", f"add {key}")
-        value = entry[key]
-        if typ is float and isinstance(value, int) and not isinstance(value, bool):
-            entry[key] = float(value)
-        elif not isinstance(value, typ):
-            raise UserError(where, f"{fieldname}.{key}", f"expected {typ.__name__}", f"write a {typ.__name__}")
-    return entry
-
-
-def _literal(value) -> str:
-    return json.dumps(value) if isinstance(value, str) else repr(value)
 
 
 def specs(sweep: Sweep):
@@ -91,7 +55,7 @@ def specs(sweep: Sweep):
         for par in sweep.parameters:
             for value in par["values"]:
                 for env in sweep.environments:
-                    sets = tuple(plant["set"]) + (f"{par['target']}={_literal(value)}",)
+                    sets = tuple(plant["set"]) + (f"{par['target']}={literal(value)}",)
                     yield (plant["name"], par["name"], value, env["name"]), RunSpec(env["scenario"], sets)
 
 

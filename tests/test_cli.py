@@ -154,3 +154,22 @@ def test_a_failed_fmu_instance_does_not_corrupt_later_runs(capsys, tmp_path, fmu
                              "--fmus", str(fmu_dir), "--no-plots", "--output-interval", "0.001")
         gc.collect()
         assert code == 0
+
+
+@pytest.mark.parametrize("command, text, fragments", [
+    ("sweep", "[sweep]\nname = 'x'\ndescription = 'd'\nthesis = '6.5'\ncolour = 1\n", ("sweep.colour", "unknown key")),
+    ("sweep", "[sweep]\nname = 'x'\ndescription = 'd'\nthesis = '6.5'\n", ("environment", "missing")),
+    ("optimize", "[optimize]\nname = 'x'\ndescription = 'd'\nthesis = '6.6'\nbase_set = []\nmoods = ['FUN']\n"
+     "[[environment]]\nname = 'e'\nlabel = 'e'\nscenario = 'dlc_80'\n"
+     "[[parameter]]\nname = 'u'\nlabel = 'u'\ntarget = 'driver.u_cc'\nbounds = [0.0, 1.0]\n",
+     ("optimize.moods", "FUN")),
+    ("optimize", "[optimize]\nname = 'x'\ndescription = 'd'\nthesis = '6.6'\nbase_set = []\nmoods = ['P']\n"
+     "[[environment]]\nname = 'e'\nlabel = 'e'\nscenario = 'dlc_99'\n"
+     "[[parameter]]\nname = 'u'\nlabel = 'u'\ntarget = 'driver.u_cc'\nbounds = [1.0, 0.0]\n",
+     ("environment[0].scenario", "dlc_99")),
+])
+def test_bad_study_file_is_one_line(capsys, tmp_path, fmu_dir, command, text, fragments):
+    path = write(tmp_path, text, "study.toml")
+    code, _, err = run_cli(capsys, command, str(path), "--out", str(tmp_path / "o"), "--fmus", str(fmu_dir),
+                           "--no-progress")
+    assert_one_line_error(code, err, "study.toml", *fragments)

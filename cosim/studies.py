@@ -1,0 +1,51 @@
+"""Study files (sweeps, optimisations): one head table, arrays of tables, checked fields."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .errors import UserError
+from .scenario import read_toml, resolve
+
+
+def read_study(path: str, head: str, fields: dict) -> tuple[dict, dict]:
+    """(head table, {array name: [tables]}) with every key known, present and of its type;
+    every [[environment]] must name an existing scenario."""
+    where = str(path)
+    data = read_toml(Path(path), head)
+    for table in data:
+        if table not in fields:
+            raise UserError(where, table, "unknown table", f"use {', '.join(fields)}")
+    tables = {}
+    for table, spec in fields.items():
+        entries = data.get(table)
+        entries = [entries] if table == head else entries
+        if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
+            raise UserError(where, table, "missing", f"add [{table}]" if table == head else f"add [[{table}]]")
+        tables[table] = [_check(e, table if table == head else f"{table}[{i}]", where, spec)
+                         for i, e in enumerate(entries)]
+    for i, env in enumerate(tables.get("environment", [])):
+        if not resolve(env["scenario"]).is_file():
+            raise UserError(where, f"environment[{i}].scenario", f"no scenario '{env['scenario']}'",
+                            "name one from 'cosim list' or a TOML path")
+    return tables.pop(head)[0], tables
+
+
+def _check(entry: dict, fieldname: str, where: str, fields: dict) -> dict:
+    for key in entry:
+        if key not in fields:
+            raise UserError(where, f"{fieldname}.{key}", "unknown key", f"allowed: {', '.join(fields)}")
+    for key, typ in fields.items():
+        if key not in entry:
+            raise UserError(where, f"{fieldname}.{key}", "missing", f"add {key}")
+        value = entry[key]
+        if typ is float and isinstance(value, int) and not isinstance(value, bool):
+            entry[key] = float(value)
+        elif not isinstance(value, typ):
+            raise UserError(where, f"{fieldname}.{key}", f"expected {typ.__name__}", f"write a {typ.__name__}")
+    return entry
+
+
+def literal(value) -> str:
+    """A value as the right-hand side of a --set override."""
+    return json.dumps(value) if isinstance(value, str) else repr(value)
