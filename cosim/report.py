@@ -43,6 +43,28 @@ INTERPRETATIONS = [
 ]
 
 
+def tyre_figure(out: Path) -> Path:
+    """Thesis Fig. 24: the linear and the Pacejka (Table 3) axle characteristics."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from nms_models.tyres import pacejka_lateral_force
+    v = P.values(P.VEHICLE)
+    alpha = np.radians(np.linspace(0, 15, 300))
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(np.degrees(alpha), v["C_f"] * alpha, "r-", label="linear, C = 60 kN/rad")
+    ax.plot(np.degrees(alpha), [pacejka_lateral_force(a, v["pac_B"], v["pac_C"], v["pac_D"], v["pac_E"]) for a in alpha],
+            "b-", label="Pacejka, Table 3")
+    ax.set(xlabel="slip angle [deg]", ylabel="axle lateral force [N]", title="Fig. 24: tyre characteristics")
+    ax.grid(alpha=.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "fig24_tyres.png", dpi=110)
+    plt.close(fig)
+    return out / "fig24_tyres.png"
+
+
 def bode_figures(out: Path) -> list[Path]:
     import matplotlib
     matplotlib.use("Agg")
@@ -179,7 +201,7 @@ def build(out: Path, fmu_dir: Path, batch: Batch) -> dict:
         except KeyError as err:
             v, detail = "not comparable", f"missing result {err}"
         verdicts.append((c, v, detail, claims.EXPLANATIONS.get(f"{c.section}|{c.text}", "")))
-    bode = bode_figures(out)
+    bode = [tyre_figure(out)] + bode_figures(out)
     figures = figure_runs(out, fmu_dir)
     cells, counts = compare_table6(rows)
     wall = time.perf_counter() - t0
@@ -206,13 +228,15 @@ def render_markdown(r: dict) -> str:
     for plant, par, value, env, cost, ov, tv in r["cells"]:
         delta = f"{ov - tv:+.3g}" if ov is not None and tv is not None else ""
         lines.append(f"| {plant} | {par} | {value} | {env} | {cost} | {_v(ov)} | {_v(tv)} | {delta} |")
-    lines += ["", "## Optima (Figs. 31-35, 37, 39, 40)", "", "| set | environment | mood | parameter | optimum |",
+    lines += ["", "## Optima (Figs. 31-35, 37, 39, 40)", "",
+              "The optima the thesis states in words are the claims above; every optimum of ours:", "",
+              "| set | environment | mood | parameter | optimum |",
               "|---|---|---|---|---|"]
     for name, rows in r["optima"].items():
         for o in rows:
             lines.append(f"| {name} | {o['environment']} | {o['mood']} | {o['parameter']} | {claims._fmt(o['optimum'])} |")
     lines += ["", "## Figures", ""] + [f"- {t}: `{p.name}`" for t, p in r["figures"].items()] + \
-        [f"- Bode: `{p.name}`" for p in r["bode"]]
+        [f"- `{p.name}`" for p in r["bode"]]
     return "\n".join(lines) + "\n"
 
 
