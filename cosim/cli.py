@@ -1,4 +1,8 @@
-"""cosim command line: build | list | run.  Exit 0 only for status ok; bad input: one line on stderr."""
+"""cosim command line: build | list | run | sweep | optimize | report.
+
+The top layer: it reads arguments and calls down into the studies (sweep, optimize, report,
+normalised costs), the NMS set-up (scenarios, one run) and the FMU build. Exit 0 only for
+status ok; bad input: one line on stderr."""
 from __future__ import annotations
 
 import argparse
@@ -6,7 +10,7 @@ import json
 import sys
 from pathlib import Path
 
-from .errors import UserError
+from .master import UserError
 
 STATUS_EXIT = {"ok": 0, "uncontrollable": 3, "failed": 4}
 
@@ -52,8 +56,8 @@ def _batch_options(p):
 
 
 def _batch(args):
-    from .batch import DEFAULT_CACHE, Batch
-    from .runner import DEFAULT_FMU_DIR
+    from .nms.run import DEFAULT_FMU_DIR
+    from .studies.runs import DEFAULT_CACHE, Batch
     return Batch(Path(args.fmus) if args.fmus else DEFAULT_FMU_DIR, Path(args.cache) if args.cache else DEFAULT_CACHE,
                  workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
 
@@ -65,7 +69,7 @@ def _dispatch(args) -> int:
         for fmu in build_fmus.build(Path(args.out) if args.out else build_fmus.DEFAULT_OUT):
             print(fmu)
         return 0
-    from . import scenario as scenarios
+    from .nms import scenario as scenarios
     if args.command == "list":
         for name, thesis, description in scenarios.list_scenarios():
             print(f"{name:28s} {thesis:14s} {description}")
@@ -73,7 +77,7 @@ def _dispatch(args) -> int:
     if args.command in ("sweep", "optimize"):
         import importlib
         import time
-        module = importlib.import_module(f".{args.command}", __package__)   # load, run, write
+        module = importlib.import_module(f".studies.{args.command}", __package__)   # load, run, write
         spec = module.load(args.file)
         t0 = time.perf_counter()
         with _batch(args) as batch:
@@ -83,21 +87,24 @@ def _dispatch(args) -> int:
         print(f"{spec.name}: {len(results)} {'cells' if args.command == 'sweep' else 'optima'}, {stats[0]} runs "
               f"computed, {stats[1]} from the cache, {time.perf_counter() - t0:.1f} s -> {args.out}")
         return 0
+    from .nms import run
     if args.command == "report":
-        from . import report
-        from .runner import DEFAULT_FMU_DIR
+        from .studies.report import build
         with _batch(args) as batch:
-            r = report.build(Path(args.out), Path(args.fmus) if args.fmus else DEFAULT_FMU_DIR, batch)
-        counts = {v: sum(1 for _, x, _, _ in r["verdicts"] if x == v) for v in ("holds", "does not hold", "not comparable")}
+            r = build.build(Path(args.out), Path(args.fmus) if args.fmus else run.DEFAULT_FMU_DIR, batch)
+        counts = {v: sum(1 for _, x, _ in r["verdicts"] if x == v) for v in ("holds", "does not hold", "not comparable")}
         print(f"report: {args.out}/index.html in {r['wall']:.0f} s; claims {counts}; Table 6 {r['counts']}")
         return 0
-    from . import runner
     sc = scenarios.load(args.scenario)
     scenarios.apply_overrides(sc, args.set)
+    scenarios.set_numerics(sc, step=args.step, output_interval=args.output_interval)
     out = Path(args.out) if args.out else Path("results") / sc.name
-    fmu_dir = Path(args.fmus) if args.fmus else runner.DEFAULT_FMU_DIR
-    summary = runner.run(sc, out, step=args.step, fmu_dir=fmu_dir, vehicle_file=args.vehicle,
-                         plots=not args.no_plots, output_interval=args.output_interval)
+    fmu_dir = Path(args.fmus) if args.fmus else run.DEFAULT_FMU_DIR
+    summary = run.run(sc, out, fmu_dir=fmu_dir, vehicle_file=args.vehicle, plots=not args.no_plots)
+    if sc.costs.reference and summary["status"] == "ok" and args.vehicle is None:
+        from .studies.runs import normalised_costs
+        summary["metrics"].update(normalised_costs(summary["metrics"], sc.costs.reference, sc.numerics.step, fmu_dir))
+        run.write_summary(out, summary)
     print(json.dumps({"scenario": summary["scenario"], "status": summary["status"],
                       "out": str(out), **summary["metrics"]}, indent=1))
     if summary["status"] != "ok":

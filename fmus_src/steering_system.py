@@ -1,9 +1,9 @@
-"""SteeringSystem FMU: wheel, column, rack, assist and ratio (SPEC D2) around nms_models.steering."""
+"""SteeringSystem FMU: wheel, column, rack, assist and ratio (interpretation D2) around nms_models.steering."""
 import numpy as np
 from fmu_base import ThinSlave
 
 from nms_models import parameters as P
-from nms_models.steering import OUTPUTS as CORE_OUTPUTS, SteeringStepper, steering_system
+from nms_models.steering import OUTPUTS as CORE_OUTPUTS, SteeringStepper, steering_from_parameters
 
 INPUTS = {
     "T_hand": "hand torque on the steering wheel [N.m]",
@@ -38,7 +38,7 @@ class SteeringSystem(ThinSlave):
         params = self.values_of(P.STEERING)
         if params["J_s"] <= 0 or params["m_r"] <= 0 or params["e"] == 0 or params["i_sw"] == 0:
             self.fail("SteeringSystem: J_s, m_r must be > 0 and e, i_sw non-zero")
-        self.system = steering_system(**params)
+        self.system = steering_from_parameters(params)
         self.stepper = None
 
     def do_step(self, current_time, step_size):

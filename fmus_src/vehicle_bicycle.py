@@ -39,7 +39,7 @@ class VehicleBicycle(ThinSlave):
             if params[name] <= 0:
                 self.fail(f"VehicleBicycle: {name} must be > 0, got {params[name]}")
         try:
-            self.model = BicycleVehicle(tyre_model=self.tyre_model, **params)
+            self.model = BicycleVehicle.from_parameters({**params, "tyre_model": self.tyre_model})
         except ValueError as err:
             self.fail(f"VehicleBicycle: {err}")
         self.stepper = None

@@ -1,6 +1,6 @@
 """The new NMS driver (thesis Fig. 13) and its variants, assembled from the blocks.
 
-Signal flow (one place, used by the FMU stepper below and by cosim.reference):
+Signal flow (one place, used by the FMU stepper below and by cosim.nms.reference):
 
   preview output p (or an imposed angle) --visual lag (SPEC D5)--> theta_d
   theta_d --inverse internal model--> T_ff, moving reference th_ref / w_ref
@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 
+from . import parameters as P
 from . import road as road_module
 from .internal_model import INTERNAL_MODELS, arm_steering_vehicle, make_internal_model
 from .lti import DelayLine, LinearSystem, RampHoldDiscretisation
@@ -33,6 +34,61 @@ VARIANTS = ("nms", "original", "preview_only", "angle_servo")
 VISUAL_DELAYS = ("erlang", "smith", "transport", "none")
 DESIRED_SOURCES = ("preview", "input")
 DESIRED_OUTPUTS = ("theta_d", "T_ff", "th_ref", "w_ref", "th_sw_exp", "w_sw_exp", "T_hand_exp")
+
+# The driver's configuration beyond Tables 1-3: name -> (default, allowed values or None, description)
+CHOICES = {
+    "variant": ("nms", VARIANTS, "driver variant: " + " | ".join(VARIANTS)),
+    "visual_delay": ("erlang", VISUAL_DELAYS, "visual delay model: " + " | ".join(VISUAL_DELAYS)),
+    "desired_source": ("preview", DESIRED_SOURCES, "desired angle from: " + " | ".join(DESIRED_SOURCES)),
+    "road": ("iso3888_1", None, "road: iso3888_1 | straight | path of an x,y CSV"),
+    "internal_model": ("full", INTERNAL_MODELS, "inverse internal model (interpretation D8): "
+                       + " | ".join(INTERNAL_MODELS)),
+}
+SWITCHES = {
+    "enable_intrinsic": (True, "intrinsic stiffness and damping active (5.2.3)"),
+    "enable_reflexes": (True, "spindle and GTO reflexes active (5.2.3)"),
+    "enable_correction": (True, "correction torque PID active (5.1.2)"),
+}
+# The driver's own copy of the plant parameters (interpretation D8), as im_<name>
+INTERNAL_COPY = {f"im_{k}": v for k, v in {**P.VEHICLE, **P.STEERING}.items() if k in P.INTERNAL_MODEL_COPY}
+OUTPUTS = {
+    "T_hand": "hand torque on the steering wheel [N.m]",
+    "sw_angle_desired": "desired steering-wheel angle after the visual lag [rad]",
+    "T_brain": "brain command after the torque limiter [N.m]",
+    "T_muscle": "muscle torque out of the activation dynamics [N.m]",
+    "T_intrinsic": "intrinsic visco-elastic torque about the moving reference [N.m]",
+    "T_reflex": "delayed spindle + GTO reflex torque [N.m]",
+    "T_correction": "correction torque (PID behind tau_corr) [N.m]",
+    "T_cocontraction": "co-contraction torque K_int / 1.8, eq. (25) with e = 1 [N.m]",
+    "arm_angle": "arm (hand) angle [rad]",
+    "preview_angle": "preview controller output before the visual lag [rad]",
+    "T_feedforward": "inverse internal model output [N.m]",
+    "limiter_clip_count": "macro steps in which the torque limiter clipped [1]",
+}
+
+
+def default_parameters() -> dict:
+    """Every parameter of the driver (the DriverNMS FMU's parameters) at its default."""
+    return {**P.values(P.DRIVER), **P.values(P.PREVIEW), **{k: p.value for k, p in INTERNAL_COPY.items()},
+            **{k: c[0] for k, c in CHOICES.items()}, **{k: s[0] for k, s in SWITCHES.items()}}
+
+
+def driver_road(values: dict):
+    """(road, cones) that a driver with these parameter values follows (defaults for the rest)."""
+    v = {**default_parameters(), **values}
+    return road_module.make_road(v["road"], v["vehicle_width"], v["road_x_start"])
+
+
+def driver_from_parameters(values: dict) -> "NMSDriver":
+    """The configured driver from a flat set of DriverNMS parameter values, missing ones at their
+    defaults: the one assembly that the FMU and the monolithic reference share."""
+    v = {**default_parameters(), **values}
+    params = {k: v[k] for k in (*P.DRIVER, *P.PREVIEW)}
+    internal = {k[3:]: v[k] for k in INTERNAL_COPY}
+    road = driver_road(v)[0] if v["desired_source"] == "preview" else None
+    return NMSDriver(params, internal, v["variant"], v["visual_delay"], v["desired_source"], road,
+                     bool(v["enable_intrinsic"]), bool(v["enable_reflexes"]), bool(v["enable_correction"]),
+                     v["internal_model"])
 
 
 def erlang_lag(n_signals: int, n_stages: int, tau: float) -> LinearSystem:
@@ -190,10 +246,6 @@ class NMSDriver:
         return T_hand_exp + p["K_servo"] * (th_sw_exp - th_sw) + p["B_servo"] * (w_sw_exp - w_sw)
 
 
-def make_road(spec, p):
-    return road_module.make_road(spec, p["vehicle_width"], p["road_x_start"])[0]
-
-
 class DriverStepper:
     """Advances an NMSDriver over fixed macro steps h (the FMU's do_step).
 
@@ -203,9 +255,7 @@ class DriverStepper:
     The spindle torque is linear in the delayed errors, so the torque itself is delayed.
     """
 
-    OUTPUTS = ("T_hand", "sw_angle_desired", "T_brain", "T_muscle", "T_intrinsic", "T_reflex",
-               "T_correction", "T_cocontraction", "arm_angle", "preview_angle", "T_feedforward",
-               "limiter_clip_count")
+    OUTPUTS = tuple(OUTPUTS)
 
     def __init__(self, driver: NMSDriver, h: float):
         self.d, self.h = driver, h

@@ -21,8 +21,8 @@ def fmu_dir(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def run_scenario(fmu_dir, tmp_path_factory):
     """run_scenario(name, **overrides) -> (summary, results table); cached per arguments."""
-    from cosim import runner, scenario
-    import numpy as np
+    from cosim.master import read_results
+    from cosim.nms import run as nms_run, scenario
     cache = {}
 
     def run(name, step=None, sets=(), output_interval=None, vehicle_file=None):
@@ -30,10 +30,9 @@ def run_scenario(fmu_dir, tmp_path_factory):
         if key not in cache:
             sc = scenario.load(name)
             scenario.apply_overrides(sc, list(sets))
+            scenario.set_numerics(sc, step=step, output_interval=output_interval)
             out = tmp_path_factory.mktemp(name)
-            summary = runner.run(sc, out, step=step, fmu_dir=fmu_dir, plots=False,
-                                 output_interval=output_interval, vehicle_file=vehicle_file)
-            data = np.genfromtxt(out / "results.csv", delimiter=",", names=True, deletechars="")
-            cache[key] = (summary, {n: data[n] for n in data.dtype.names}, out)
+            summary = nms_run.run(sc, out, fmu_dir=fmu_dir, plots=False, vehicle_file=vehicle_file)
+            cache[key] = (summary, read_results(out / "results.csv"), out)
         return cache[key]
     return run

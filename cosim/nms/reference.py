@@ -13,18 +13,12 @@ import bisect
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from nms_models import parameters as P
-from nms_models.driver import NMSDriver, make_road
-from nms_models.steering import steering_system
+from nms_models.driver import driver_from_parameters
+from nms_models.steering import steering_from_parameters
 from nms_models.vehicle import BicycleVehicle
 
-from .manipulators import make_shape
+from . import wiring
 from .scenario import Scenario
-
-DRIVER_CHOICES = {"variant": "nms", "visual_delay": "erlang", "desired_source": "preview",
-                  "road": "iso3888_1", "internal_model": "full"}
-DRIVER_SWITCHES = {"enable_intrinsic": "intrinsic", "enable_reflexes": "reflexes",
-                   "enable_correction": "correction"}
 
 
 class _History:
@@ -45,23 +39,15 @@ class _History:
 
 
 class MonolithicReference:
-    def __init__(self, sc: Scenario, params: dict):
-        dpar = params["driver"]
-        self.vpar = {**P.values(P.VEHICLE), **{k: v for k, v in params["vehicle"].items() if k != "tyre_model"}}
-        self.spar = {**P.values(P.STEERING), **params["steering"]}
-        driver_values = {**P.values(P.DRIVER), **P.values(P.PREVIEW)}
-        driver_values.update({k: v for k, v in dpar.items() if k in driver_values})
-        internal = {k: v.value for k, v in {**P.VEHICLE, **P.STEERING}.items() if k in P.INTERNAL_MODEL_COPY}
-        internal.update({k[3:]: v for k, v in dpar.items() if k.startswith("im_")})
-        choice = {k: dpar.get(k, v) for k, v in DRIVER_CHOICES.items()}
-        switches = {arg: bool(dpar.get(k, True)) for k, arg in DRIVER_SWITCHES.items()}
-        road = make_road(choice["road"], driver_values) if choice["desired_source"] == "preview" else None
-        self.driver = d = NMSDriver(driver_values, internal, choice["variant"], choice["visual_delay"],
-                                    choice["desired_source"], road, **switches,
-                                    internal_model=choice["internal_model"])
-        self.vehicle = BicycleVehicle(tyre_model=params["vehicle"].get("tyre_model", "linear"), **self.vpar)
-        self.steering = steering_system(**self.spar)
-        self.inputs = self._inputs(sc)
+    """The scenario's system as one ODE: start values, input routing and the driver's
+    assembly come from the same wiring and core functions as the FMU system."""
+
+    def __init__(self, sc: Scenario):
+        values = wiring.start_values(sc.parameters.values, sc.parameters.internal_model_copy, sc.experiment.road)
+        self.driver = d = driver_from_parameters(values["driver"])
+        self.vehicle = BicycleVehicle.from_parameters(values["vehicle"])
+        self.steering = steering_from_parameters(values["steering"])
+        self.inputs = self._inputs(wiring.route_inputs(sc.experiment.inputs, values["steering"]))
         self.n_d = d.desired_path.n_states
         n_p = d.perception.n_states if d.perception is not None else 0
         # state layout: vehicle 5 | steering 4 | desired path n_d | arm 4 | correction integral 1
@@ -81,19 +67,13 @@ class MonolithicReference:
         if self._feedthrough and d.visual_delay == "transport":
             raise ValueError("reference: a transport visual delay without Erlang lag is not supported")
 
-    def _inputs(self, sc):
-        e = self.spar["e"]
+    @staticmethod
+    def _inputs(routes):
+        """instance.port -> sum of the signals routed there, gains applied."""
         fns = {"driver.sw_angle_command": [], "steering.F_rack_dist": [], "vehicle.F_dist_front": []}
-        for spec in sc.inputs:
-            f = make_shape(spec["shape"], spec["fields"])
-            if spec["target"] == "front_axle_force":
-                if spec["path"] in ("rack", "both"):
-                    fns["steering.F_rack_dist"].append(lambda t, f=f: f(t) / e)
-                if spec["path"] in ("body", "both"):
-                    fns["vehicle.F_dist_front"].append(f)
-            else:
-                fns.setdefault(spec["target"], []).append(f)
-        return {k: (lambda t, fs=tuple(v): sum(f(t) for f in fs)) for k, v in fns.items()}
+        for inst, port, signal, gain in routes:
+            fns.setdefault(f"{inst}.{port}", []).append((signal, gain))
+        return {k: (lambda t, fs=tuple(v): sum(g * f(t) for f, g in fs)) for k, v in fns.items()}
 
     # -- algebra at one instant ---------------------------------------------------------------
     def _desired_input(self, t, x):

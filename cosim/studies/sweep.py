@@ -2,7 +2,7 @@
 
 A sweep file names environments (base scenarios), plant scenarios (--set overrides on
 them) and parameters with values; every (plant, parameter, value, environment) is one run.
-Costs are normalised by each environment's reference run (Table 1 values, SPEC D9) and
+Costs are normalised by each environment's reference run (Table 1 values, interpretation D9) and
 coloured against the plant scenario's own reference row, as the thesis does.
 
     [sweep]        name, description, thesis
@@ -18,10 +18,10 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from .batch import Batch, RunSpec
-from .metrics import normalised
-from .errors import UserError
-from .studies import literal, read_study
+from ..master import UserError
+from ..nms.metrics import normalised
+from .files import literal, read_study
+from .runs import Batch, RunSpec
 
 COSTS = ("P", "MW", "PW", "TOT")
 FIELDS = {"sweep": {"name": str, "description": str, "thesis": str},

@@ -1,4 +1,4 @@
-"""Run metrics and the costs of thesis eq. (22)-(25) as interpreted in SPEC D9."""
+"""Run metrics and the costs of thesis eq. (22)-(25) as interpreted in D9 (docs/interpretations.md)."""
 from __future__ import annotations
 
 import numpy as np
@@ -17,7 +17,7 @@ def lateral_error(data: dict, road) -> np.ndarray:
 
 
 def compute(data: dict, road, status: str, e_setting, amplitude_window=None) -> dict:
-    """Summary metrics; costs only for a run that completed (SPEC D9)."""
+    """Summary metrics; costs only for a run that completed (interpretation D9)."""
     y_err = lateral_error(data, road)
     m = {
         "max_abs_lateral_error_m": float(np.max(np.abs(y_err))),

@@ -15,8 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim import cli, runner, scenario
-from cosim.system import VEHICLE_INPUTS, VEHICLE_OUTPUTS
+from cosim import cli
+from cosim.nms import run as runner, scenario
+from cosim.nms.vehicle_swap import load_vehicle_swap
+from cosim.nms.wiring import VEHICLE_INPUTS, VEHICLE_OUTPUTS
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "c_vehicle"))
 from build_c_vehicle import build_c_vehicle_fmu  # noqa: E402
@@ -71,8 +73,8 @@ def _read(csv: Path) -> dict:
 
 def test_mapping_file_is_complete_and_exact(c_vehicle):
     _, _, toml = c_vehicle
-    swap = scenario.load_vehicle_swap(str(toml))
-    assert swap.parameters == {"speed": SPEED}
+    swap = load_vehicle_swap(str(toml))
+    assert swap.start_values == {"speed": SPEED}
     assert swap.port("delta_front").variable == "steer_deg"
     assert swap.port("delta_front").factor == DEG_PER_RAD
     assert {c: p.variable for c, p in swap.ports.items()} == C_PORTS

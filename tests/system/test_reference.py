@@ -1,9 +1,9 @@
-"""Co-simulation against the monolithic reference of the same equations (SPEC H1, H3)."""
+"""Co-simulation against the monolithic reference of the same equations (interpretations H1, H3)."""
 import numpy as np
 import pytest
 
-from cosim import scenario
-from cosim.reference import MonolithicReference
+from cosim.nms import scenario
+from cosim.nms.reference import MonolithicReference
 
 pytestmark = pytest.mark.slow
 
@@ -11,9 +11,9 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def dlc_reference(fmu_dir):
     sc = scenario.load("dlc_80")
-    _, params, _ = scenario.build_system(sc, fmu_dir)
-    times = np.round(np.arange(0.0, sc.duration + 1e-9, 1e-3), 9)
-    return MonolithicReference(sc, params).run(sc.duration, times)
+    duration = sc.experiment.duration
+    times = np.round(np.arange(0.0, duration + 1e-9, 1e-3), 9)
+    return MonolithicReference(sc).run(duration, times)
 
 
 def errors(run_scenario, ref, step):
@@ -50,13 +50,12 @@ def test_no_macro_step_ripple_in_the_hand_torque(run_scenario, dlc_reference):
     assert alternating < 1e-4                 # Nyquist-rate component, Nm
 
 
-def test_smith_predictor_variant_matches_the_reference_at_1_ms(run_scenario, fmu_dir):
+def test_smith_predictor_variant_matches_the_reference_at_1_ms(run_scenario):
     sets = ['driver.visual_delay="smith"']
     sc = scenario.load("dlc_80")
     scenario.apply_overrides(sc, sets)
-    _, params, _ = scenario.build_system(sc, fmu_dir)
     _, data, _ = run_scenario("dlc_80", sets=tuple(sets))
-    ref = MonolithicReference(sc, params).run(sc.duration, data["time"])
+    ref = MonolithicReference(sc).run(sc.experiment.duration, data["time"])
     assert np.max(np.abs(data["vehicle.Y"] - ref["vehicle.Y"])) < 0.01            # measured 0.28 mm
     peak = np.max(np.abs(ref["driver.T_hand"]))
     assert np.max(np.abs(data["driver.T_hand"] - ref["driver.T_hand"])) < 0.05 * peak   # measured 0.3 %

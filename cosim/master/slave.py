@@ -1,4 +1,5 @@
-"""One FMI 2.0 co-simulation FMU instance, loaded with fmpy (FMU2Slave)."""
+"""One FMI 2.0 co-simulation FMU instance, loaded with fmpy (FMU2Slave): the model description
+parsed once, its lifecycle, fast Real buffers, and the FMU's own error messages."""
 from __future__ import annotations
 
 import atexit
@@ -82,6 +83,33 @@ class Slave:
 
     def outputs(self) -> list[str]:
         return [v.name for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
+
+    def check_start_values(self, values: dict, where: str):
+        """Every start value names a parameter or input of this FMU and fits its type."""
+        for name, value in values.items():
+            v = self.variable(name, ("parameter", "input"), where, f"{self.name}.{name}")
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            ok = {"Real": number, "Integer": number and isinstance(value, int),
+                  "Enumeration": number and isinstance(value, int), "Boolean": isinstance(value, bool),
+                  "String": isinstance(value, str)}.get(v.type, True)
+            if not ok:
+                raise UserError(where, f"{self.name}.{name}", f"{value!r} is not a {v.type}",
+                                f"give a {v.type} value (FMU variable of {self.path.name})")
+
+    def parameter_values(self, start_values: dict) -> dict:
+        """Every parameter of the FMU with the value a run uses: its start value from the model
+        description unless start_values sets it."""
+        convert = {"Real": float, "Integer": int, "Enumeration": int,
+                   "Boolean": lambda s: str(s).lower() in ("true", "1"), "String": str}
+        out = {}
+        for v in self.md.modelVariables:
+            if v.causality != "parameter":
+                continue
+            if v.name in start_values:
+                out[v.name] = start_values[v.name]
+            elif v.start is not None:
+                out[v.name] = convert.get(v.type, str)(v.start)
+        return out
 
     # -- lifecycle ----------------------------------------------------------------------
     def instantiate(self):

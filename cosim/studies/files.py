@@ -4,8 +4,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .errors import UserError
-from .scenario import read_toml, resolve
+from ..master import UserError
+from ..nms.checks import read_toml
+from ..nms.scenario import resolve
 
 
 def read_study(path: str, head: str, fields: dict) -> tuple[dict, dict]:

@@ -129,7 +129,7 @@ def test_diverging_run_is_uncontrollable_and_keeps_its_results(capsys, tmp_path,
 
 def test_every_instance_is_freed_on_every_path(capsys, tmp_path, fmu_dir):
     """Terminate and free after success, divergence and an FMU error alike."""
-    from cosim import slave
+    from cosim.master import slave
     run_cli(capsys, "run", "ff_step", "--out", str(tmp_path / "a"), "--fmus", str(fmu_dir), "--no-plots")
     assert slave._SLAVES_BY_INSTANCE == {}
     run_cli(capsys, "run", "rack_force_inertia_only", "--out", str(tmp_path / "b"), "--fmus", str(fmu_dir),

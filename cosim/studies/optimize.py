@@ -23,10 +23,11 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from .batch import Batch, RunSpec
-from .metrics import normalised
-from .errors import UserError
-from .studies import literal, read_study
+from ..master import UserError
+from ..nms.metrics import normalised
+from ..nms.plots import pyplot
+from .files import literal, read_study
+from .runs import Batch, RunSpec
 
 PENALTY = 1e6
 GRID = 9
@@ -64,7 +65,7 @@ def load(path: str) -> Optimisation:
 
 class Costs:
     """Mood costs of one (environment, parameter) as a function of the parameter value;
-    thread-safe and cached, normalised by the environment's reference run (SPEC D9)."""
+    thread-safe and cached, normalised by the environment's reference run (interpretation D9)."""
 
     def __init__(self, batch: Batch, opt: Optimisation, env: dict, par: dict):
         self.batch, self.opt, self.env, self.par = batch, opt, env, par
@@ -135,9 +136,7 @@ def write(opt: Optimisation, optima: list[dict], out: Path):
 def plot_bars(opt: Optimisation, optima: list[dict], out: Path):
     """Thesis Figs. 31-35 / 37, 39, 40: optimum per environment (groups) and mood (bars);
     indifferent moods as a short negative bar, uncontrollable ones as a cross."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     from matplotlib.patches import Patch
     for par in opt.parameters:
         lo, hi = par["bounds"]

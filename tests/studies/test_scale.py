@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 pytestmark = pytest.mark.slow
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 SWEEP = """
 [sweep]
@@ -86,8 +86,8 @@ def test_sweep_killed_midway_resumes_to_the_same_table(small_sweep, fmu_dir, tmp
 def test_dask_local_cluster_gives_the_same_table_as_the_local_pool(small_sweep, fmu_dir, tmp_path):
     from dask.distributed import LocalCluster
 
-    from cosim import sweep
-    from cosim.batch import Batch
+    from cosim.studies import sweep
+    from cosim.studies.runs import Batch
     spec = sweep.load(str(small_sweep))
     with Batch(fmu_dir, tmp_path / "pool", workers=2, progress=False) as batch:
         local = sweep.run(spec, batch)

@@ -1,13 +1,16 @@
 """Many runs: a disk cache of completed runs and parallel executors (local processes or Dask).
 
-A run is a RunSpec (scenario + --set overrides + step). Its cache key hashes the scenario
-file's text, the overrides, the step and the FMU build (the bytes of the three FMUs), so a
-rerun or a sweep that was killed resumes without recomputing anything it finished. Each
-entry is written atomically (temporary file + rename): a kill never leaves half an entry.
-Simulations are deterministic, so the executor does not change any number.
+A run is a RunSpec (scenario + --set overrides + step). Its cache key covers every input that
+can change its result: the scenario file's text, the content of a road CSV it uses, the
+overrides, the step, the FMU build (the bytes of the three FMUs) and the source of the code
+that sets up, runs and measures it (cosim/master, cosim/nms). A rerun or a sweep that was
+killed resumes without recomputing anything it finished; a changed cost definition or road
+file is computed anew. Each entry is written atomically (temporary file + rename): a kill
+never leaves half an entry. Simulations are deterministic, so the executor changes no number.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -19,9 +22,22 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
-from .errors import UserError
+from ..master import UserError
+from ..nms import metrics, run, scenario, wiring
 
-DEFAULT_CACHE = Path(__file__).resolve().parent.parent / ".cache" / "runs"
+PACKAGE = Path(__file__).resolve().parent.parent
+DEFAULT_CACHE = PACKAGE.parent / ".cache" / "runs"
+
+
+@functools.lru_cache(maxsize=1)
+def code_id() -> str:
+    """Hash of the code below the studies: master and NMS set-up (metrics, wiring, run)."""
+    h = hashlib.sha256()
+    for folder in ("master", "nms"):
+        for path in sorted((PACKAGE / folder).glob("*.py")):
+            h.update(path.name.encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()[:16]
 
 
 @dataclass(frozen=True)
@@ -30,21 +46,29 @@ class RunSpec:
     sets: tuple[str, ...] = ()       # INSTANCE.PARAM=VALUE (or scenario.KEY=VALUE)
     step: float | None = None
 
+    def load(self) -> scenario.Scenario:
+        sc = scenario.load(self.scenario)
+        scenario.apply_overrides(sc, list(self.sets))
+        scenario.set_numerics(sc, step=self.step)
+        return sc
+
     def key(self, build: str) -> str:
-        from .scenario import resolve
-        text = resolve(self.scenario).read_text()
-        blob = json.dumps([text, sorted(self.sets), self.step, build])
+        sc = self.load()
+        road = sc.experiment.road
+        driver_road = sc.parameters.values["driver"].get("road", road)
+        roads = [Path(r).read_text() for r in {road, driver_road} if r not in ("iso3888_1", "straight")]
+        blob = json.dumps([sc.file.read_text(), sorted(roads), sorted(self.sets), self.step, build, code_id()])
         return hashlib.sha256(blob.encode()).hexdigest()[:24]
 
 
 def fmu_build_id(fmu_dir: Path) -> str:
     """Hash of the FMU files: a rebuilt FMU invalidates the cache."""
     h = hashlib.sha256()
-    for name in ("DriverNMS.fmu", "SteeringSystem.fmu", "VehicleBicycle.fmu"):
-        path = Path(fmu_dir) / name
+    for instance in wiring.INSTANCES:
+        path = wiring.fmu_path(fmu_dir, instance)
         if not path.is_file():
-            raise UserError(str(fmu_dir), name, "FMU not found", "run 'cosim build' first")
-        h.update(path.read_bytes())
+            raise UserError(str(fmu_dir), path.name, "FMU not found", "run 'cosim build' first")
+        h.update(run.file_digest(path).encode())
     return h.hexdigest()[:16]
 
 
@@ -61,16 +85,23 @@ def cached_run(spec: RunSpec, fmu_dir: Path, cache_dir: Path = DEFAULT_CACHE) ->
 
 def run_one(spec: RunSpec, fmu_dir: str) -> dict:
     """One simulation, no plots, results.csv in a temporary folder: status, message, metrics."""
-    from . import runner, scenario
-    sc = scenario.load(spec.scenario)
-    scenario.apply_overrides(sc, list(spec.sets))
+    sc = spec.load()
     out = Path(tempfile.mkdtemp(prefix="nmsrun_"))
     try:
-        summary = runner.run(sc, out, step=spec.step, fmu_dir=Path(fmu_dir), plots=False, normalise=False)
+        summary = run.run(sc, out, fmu_dir=Path(fmu_dir), plots=False)
     finally:
         shutil.rmtree(out, ignore_errors=True)
     return {"status": summary["status"], "message": summary.get("message", ""),
             "metrics": summary["metrics"], "wall_seconds": summary.get("wall_seconds")}
+
+
+def normalised_costs(m: dict, reference: str, step: float, fmu_dir: Path, cache_dir=None) -> dict:
+    """P, MW, PW and TOT of a run's metrics against its reference run (computed once, cached);
+    empty when the reference run is not ok."""
+    ref = cached_run(RunSpec(reference, (), step), Path(fmu_dir), cache_dir or DEFAULT_CACHE)
+    if ref["status"] != "ok":
+        return {}
+    return {**metrics.normalised(m, ref["metrics"]), "reference_run": reference}
 
 
 class RunCache:

@@ -1,8 +1,9 @@
 """The thesis' qualitative claims of 6.2-6.6 and chapter 7, each checked against our results.
 
-A claim's check returns (verdict, detail): "holds", "does not hold" or "not comparable".
-Where a claim does not hold, `EXPLANATIONS` gives the reason we found (our model, our
-interpretation or the thesis) and the report prints it beside the verdict.
+A claim is a row of CLAIMS: an id, the thesis section, the claim in the thesis' words and
+its check, which returns (verdict, detail): "holds", "does not hold" or "not comparable".
+Where a claim does not hold, EXPLANATIONS (keyed by claim id) gives the reason we found
+(our model, our interpretation or the thesis) and the report prints it beside the verdict.
 """
 from __future__ import annotations
 
@@ -10,11 +11,16 @@ from dataclasses import dataclass
 from typing import Callable
 
 
-@dataclass
+@dataclass(frozen=True)
 class Claim:
+    id: str
     section: str
     text: str
     check: Callable[[dict], tuple[str, str]]
+
+    @property
+    def explanation(self) -> str:
+        return EXPLANATIONS.get(self.id, "")
 
 
 def _opt(results, name, env, mood, par):
@@ -28,7 +34,7 @@ def _num(x):
     return x if isinstance(x, float) else None
 
 
-def _fmt(x):
+def fmt(x):
     return f"{x:.3g}" if isinstance(x, float) else str(x)
 
 
@@ -46,38 +52,38 @@ def verdict(ok: bool | None, detail: str):
 def c_pw_ucc_zero(res):
     vals = {e: _opt(res, "driver", e, "PW", "u_cc") for e in ("dlc", "lane_keeping", "hf_8Hz")}
     return verdict(all(_num(v) is not None and v < 0.02 for v in vals.values()),
-                   ", ".join(f"{e}: {_fmt(v)}" for e, v in vals.items()))
+                   ", ".join(f"{e}: {fmt(v)}" for e, v in vals.items()))
 
 
 def c_tot_ucc_zero_dlc(res):
     v = _opt(res, "driver", "dlc", "TOT", "u_cc")
-    return verdict(_num(v) is not None and v < 0.02, f"optimum {_fmt(v)}")
+    return verdict(_num(v) is not None and v < 0.02, f"optimum {fmt(v)}")
 
 
 def c_uspin_hf(res):
     p_hf, p_lk = _opt(res, "driver", "hf_8Hz", "P", "u_spin"), _opt(res, "driver", "lane_keeping", "P", "u_spin")
     mw_hf = _opt(res, "driver", "hf_8Hz", "MW", "u_spin")
     ok = _num(p_hf) is not None and _num(p_lk) is not None and p_hf < p_lk and _num(mw_hf) is not None and mw_hf < 0.02
-    return verdict(ok, f"P: 8 Hz {_fmt(p_hf)} vs pulse {_fmt(p_lk)} (thesis 0.52 vs higher); MW at 8 Hz {_fmt(mw_hf)} (thesis 0)")
+    return verdict(ok, f"P: 8 Hz {fmt(p_hf)} vs pulse {fmt(p_lk)} (thesis 0.52 vs higher); MW at 8 Hz {fmt(mw_hf)} (thesis 0)")
 
 
 def c_py_lower_under_disturbance(res):
     dlc = _opt(res, "driver", "dlc", "P", "P_y")
     lk, hf = _opt(res, "driver", "lane_keeping", "P", "P_y"), _opt(res, "driver", "hf_8Hz", "P", "P_y")
     ok = all(_num(x) is not None for x in (dlc, lk, hf)) and lk < dlc and hf < dlc
-    return verdict(ok, f"P-optimal P_y: lane change {_fmt(dlc)}, pulse {_fmt(lk)}, 8 Hz {_fmt(hf)}")
+    return verdict(ok, f"P-optimal P_y: lane change {fmt(dlc)}, pulse {fmt(lk)}, 8 Hz {fmt(hf)}")
 
 
 def c_mw_py_zero(res):
     vals = {e: _opt(res, "driver", e, "MW", "P_y") for e in ("dlc", "lane_keeping", "hf_8Hz")}
     return verdict(all(_num(v) is not None and v < 0.05 for v in vals.values()),
-                   ", ".join(f"{e}: {_fmt(v)}" for e, v in vals.items()))
+                   ", ".join(f"{e}: {fmt(v)}" for e, v in vals.items()))
 
 
 def c_tprev(res):
     p, pw = _opt(res, "driver", "dlc", "P", "T_prev"), _opt(res, "driver", "dlc", "PW", "T_prev")
     return verdict(_num(p) is not None and _num(pw) is not None and p > pw,
-                   f"lane change: P-optimal {_fmt(p)} s, PW-optimal {_fmt(pw)} s")
+                   f"lane change: P-optimal {fmt(p)} s, PW-optimal {fmt(pw)} s")
 
 
 def c_assist_max(res):
@@ -88,37 +94,37 @@ def c_assist_max(res):
 
 def c_assist_pw_dlc80(res):
     v = _opt(res, "steering", "dlc_80", "PW", "K_assist")
-    return verdict(_num(v) is not None and v < 0.5, f"PW-optimal K_assist at 80 km/h: {_fmt(v)} (thesis 0)")
+    return verdict(_num(v) is not None and v < 0.5, f"PW-optimal K_assist at 80 km/h: {fmt(v)} (thesis 0)")
 
 
 def c_damping_pw_zero(res):
     vals = {e: _opt(res, "steering", e, "PW", "b_sw") for e in ("dlc_20", "dlc_80")}
     return verdict(all(_num(v) is not None and v < 0.05 for v in vals.values()),      # 5 % of the range
-                   ", ".join(f"{e}: {_fmt(v)}" for e, v in vals.items()))
+                   ", ".join(f"{e}: {fmt(v)}" for e, v in vals.items()))
 
 
 def c_damping_disturbed(res):
     vals = {e: _opt(res, "steering", e, "P", "b_sw") for e in ("lane_keeping_20", "lane_keeping_80")}
     return verdict(all(_num(v) is not None and v > 0.05 for v in vals.values()),
-                   "P-optimal b_sw: " + ", ".join(f"{e}: {_fmt(v)}" for e, v in vals.items()))
+                   "P-optimal b_sw: " + ", ".join(f"{e}: {fmt(v)}" for e, v in vals.items()))
 
 
 def c_ratio(res):
     d20, d80 = _opt(res, "steering", "dlc_20", "PW", "i_sw"), _opt(res, "steering", "dlc_80", "PW", "i_sw")
     ok = _num(d20) is not None and _num(d80) is not None and d20 < d80
-    return verdict(ok, f"PW-optimal i_sw: 20 km/h {_fmt(d20)}, 80 km/h {_fmt(d80)}")
+    return verdict(ok, f"PW-optimal i_sw: 20 km/h {fmt(d20)}, 80 km/h {fmt(d80)}")
 
 
 def c_table_best_p(res):
     p_py = _cell(res, "linear_perfect_im", "P_y", 2.2, "lane_change", "P")
     p_ucc = _cell(res, "linear_perfect_im", "u_cc", 1.0, "disturbance", "P")
     ok = p_py is not None and p_py < 1 and p_ucc is not None and p_ucc < 0.1
-    return verdict(ok, f"P at P_y 2.2 (lane change) {_fmt(p_py)}; P at u_cc 1 (disturbance) {_fmt(p_ucc)}")
+    return verdict(ok, f"P at P_y 2.2 (lane change) {fmt(p_py)}; P at u_cc 1 (disturbance) {fmt(p_ucc)}")
 
 
 def c_table_low_mw(res):
     mw = _cell(res, "linear_perfect_im", "P_y", 1.0, "lane_change", "MW")
-    return verdict(mw is not None and mw < 1, f"MW at P_y 1.0 in the lane change: {_fmt(mw)}")
+    return verdict(mw is not None and mw < 1, f"MW at P_y 1.0 in the lane change: {fmt(mw)}")
 
 
 def c_runs(key, better_than=None, status=None):
@@ -142,42 +148,54 @@ def c_lane_keeping(res):
 
 
 CLAIMS = [
-    Claim("6.2", "Lane keeping under 5000 N: preview only drifts most, the relaxed NMS driver less, "
+    Claim("lane_keeping_drift_order", "6.2", "Lane keeping under 5000 N: preview only drifts most, the relaxed NMS driver less, "
           "full co-contraction almost not at all", c_lane_keeping),
-    Claim("6.3", "Non-linear tyres give better path tracking than the linear ones in the lane change",
+    Claim("pacejka_tracks_better", "6.3", "Non-linear tyres give better path tracking than the linear ones in the lane change",
           c_runs("dlc_80_pacejka", "dlc_80")),
-    Claim("6.3", "An understeering car (front stiffness x0.5, unknown to the driver) tracks worse",
+    Claim("front_half_tracks_worse", "6.3", "An understeering car (front stiffness x0.5, unknown to the driver) tracks worse",
           c_runs("dlc_80", "dlc_80_front_half")),
-    Claim("6.3", "Rear stiffness at one sixth of the front: the car becomes uncontrollable",
+    Claim("rear_sixth_uncontrollable", "6.3", "Rear stiffness at one sixth of the front: the car becomes uncontrollable",
           c_runs("dlc_80_rear_sixth", status="uncontrollable")),
-    Claim("6.4", "The 2nd-order internal model outperforms the full one in the lane change",
+    Claim("im_second_order_beats_full", "6.4", "The 2nd-order internal model outperforms the full one in the lane change",
           c_runs("dlc_80_im_second_order", "dlc_80")),
-    Claim("6.4", "The 0th-order internal model cannot complete the lane change",
+    Claim("im_zeroth_order_fails", "6.4", "The 0th-order internal model cannot complete the lane change",
           c_runs("dlc_80_im_zeroth_order", status="uncontrollable")),
-    Claim("6.5", "Best performance with a high lateral-error gain and with maximum co-contraction", c_table_best_p),
-    Claim("6.5", "Lowest mental workload when the preview gains are low", c_table_low_mw),
-    Claim("6.6", "Optimal u_cc for PW is 0 in all environments", c_pw_ucc_zero),
-    Claim("6.6", "Optimal u_cc for TOT is 0 in the lane change", c_tot_ucc_zero_dlc),
-    Claim("6.6", "Under the 8 Hz disturbance the spindle gain is lowered: u_spin optimum 0 for MW and "
+    Claim("best_p_high_gain_cocontraction", "6.5", "Best performance with a high lateral-error gain and with maximum co-contraction", c_table_best_p),
+    Claim("low_mw_low_gains", "6.5", "Lowest mental workload when the preview gains are low", c_table_low_mw),
+    Claim("pw_ucc_zero", "6.6", "Optimal u_cc for PW is 0 in all environments", c_pw_ucc_zero),
+    Claim("tot_ucc_zero_dlc", "6.6", "Optimal u_cc for TOT is 0 in the lane change", c_tot_ucc_zero_dlc),
+    Claim("uspin_lower_at_8hz", "6.6", "Under the 8 Hz disturbance the spindle gain is lowered: u_spin optimum 0 for MW and "
           "0.52 for P, below its optimum under the 5000 N pulse", c_uspin_hf),
-    Claim("6.6", "Disturbances need a lower lateral-error gain than the lane change (P)", c_py_lower_under_disturbance),
-    Claim("6.6", "The mental workload is lowest with no lateral-error gain at all", c_mw_py_zero),
-    Claim("6.6", "In the lane change looking far ahead helps P, PW prefers a short look-ahead", c_tprev),
-    Claim("7", "The maximum assist gain is beneficial in almost all cases", c_assist_max),
-    Claim("7", "In the lane change at 80 km/h, PW wants the lowest assist gain", c_assist_pw_dlc80),
-    Claim("7", "Without disturbance the PW-optimal steering-wheel damping is 0", c_damping_pw_zero),
-    Claim("7", "In the disturbed cases damping is desired", c_damping_disturbed),
-    Claim("7", "The lane change at 20 km/h prefers a lower steering ratio than at 80 km/h", c_ratio),
+    Claim("py_lower_under_disturbance", "6.6", "Disturbances need a lower lateral-error gain than the lane change (P)", c_py_lower_under_disturbance),
+    Claim("mw_py_zero", "6.6", "The mental workload is lowest with no lateral-error gain at all", c_mw_py_zero),
+    Claim("tprev_p_vs_pw", "6.6", "In the lane change looking far ahead helps P, PW prefers a short look-ahead", c_tprev),
+    Claim("assist_max_beneficial", "7", "The maximum assist gain is beneficial in almost all cases", c_assist_max),
+    Claim("assist_pw_dlc80_lowest", "7", "In the lane change at 80 km/h, PW wants the lowest assist gain", c_assist_pw_dlc80),
+    Claim("damping_pw_zero", "7", "Without disturbance the PW-optimal steering-wheel damping is 0", c_damping_pw_zero),
+    Claim("damping_disturbed", "7", "In the disturbed cases damping is desired", c_damping_disturbed),
+    Claim("ratio_lower_at_20", "7", "The lane change at 20 km/h prefers a lower steering ratio than at 80 km/h", c_ratio),
 ]
 
-# Reasons found for claims that do not hold here (shown in the report beside the verdict).
+# Reasons found for claims that do not hold here, by claim id (shown in the report).
 EXPLANATIONS = {
-    "6.4|The 2nd-order internal model outperforms the full one in the lane change":
+    "im_second_order_beats_full":
         "ours: fitted to the Bode magnitude of the full inverse (K = 0.93, B = 0.21, J = 0.40) the "
         "2nd-order model leaves the 2.17 Hz activation lag and the arm inertia uncompensated; with the "
         "0.16 s lag inside the visual loop the driver loses the car. The thesis does not give its fit.",
-    "6.6|Disturbances need a lower lateral-error gain than the lane change (P)":
+    "py_lower_under_disturbance":
         "our model: under the 5000 N pulse P keeps improving up to P_y = 12 rad/m (measured), the small "
         "commands never saturate the limiter; the lane change fails near 12 rad/m through limiter "
         "saturation. Within the bounds [0, 4] both optima sit at the upper bound.",
 }
+
+
+def evaluate(results: dict) -> list[tuple[Claim, str, str]]:
+    """(claim, verdict, detail) for every claim; a claim whose results are missing is not comparable."""
+    out = []
+    for claim in CLAIMS:
+        try:
+            verdict_, detail = claim.check(results)
+        except KeyError as err:
+            verdict_, detail = "not comparable", f"missing result {err}"
+        out.append((claim, verdict_, detail))
+    return out

@@ -1,13 +1,12 @@
-"""Manipulators: time functions added to FMU inputs during a run (scenario inputs).
+"""Input signals of an experiment: time functions that manipulators add to FMU inputs.
 
 Shapes: smooth_step, pulse (smooth edges), sine (windowed), table (linear), constant.
-Steps and edges use the C3 transition of nms_models.lti (SPEC H1): nothing
+Steps and edges use the C3 transition of nms_models.lti (interpretation H1): nothing
 non-smooth reaches the inverse internal model.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -42,14 +41,3 @@ def make_shape(shape: str, f: dict):
         a = f["amplitude"]
         return lambda t: a
     raise KeyError(shape)
-
-
-@dataclass
-class Manipulator:
-    instance: str
-    port: str              # canonical input name
-    signal: callable
-    gain: float = 1.0      # e.g. 1 / e for a front-axle force on the rack path
-
-    def value(self, t: float) -> float:
-        return self.gain * self.signal(t)

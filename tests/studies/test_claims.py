@@ -8,11 +8,11 @@ from pathlib import Path
 
 import pytest
 
-from cosim import optimize
-from cosim.batch import Batch
+from cosim.studies import optimize
+from cosim.studies.runs import Batch
 
 pytestmark = pytest.mark.slow
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

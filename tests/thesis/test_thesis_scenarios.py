@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from nms_models import parameters as P
-from tests.test_steering import steering_with_vehicle
+from nms_models.internal_model import steering_vehicle
 
 pytestmark = pytest.mark.slow
 
@@ -41,6 +41,12 @@ def test_correction_torque_compensates_the_rack_force_within_4_s(run_scenario):
     summary, data, _ = run_scenario("rack_force")
     late = data["time"] >= 2.0 + 4.0                                          # step midpoint + 4 s
     assert np.max(np.abs(data["steering.sw_angle"][late])) < 0.02             # thesis: fully, in 4 s
+
+
+def steering_with_vehicle():
+    """Linear steering + bicycle (Table 2): input T_hand, states [th, w, x, v, vy, r]."""
+    sv = steering_vehicle(**{**P.values(P.STEERING), **P.values(P.VEHICLE)})
+    return sv.A, sv.B[:, 0]
 
 
 @pytest.mark.parametrize("name", ["rack_force_intrinsic", "rack_force_reflexes"])

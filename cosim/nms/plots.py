@@ -4,21 +4,27 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+from .metrics import G
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 
-from .metrics import G  # noqa: E402
+def pyplot():
+    """matplotlib.pyplot on the file-only Agg backend, the one place that selects it. Imported
+    on first use: a run without plots never loads matplotlib."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
 
 
 def _save(fig, path):
+    plt = pyplot()
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
 def plot_run(data: dict, road, cones, title: str, out: Path) -> list[Path]:
+    plt = pyplot()
     t = data["time"]
     files = []
     fig, ax = plt.subplots(figsize=(9, 3.6))

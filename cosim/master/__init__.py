@@ -1,0 +1,16 @@
+"""A generic FMI 2.0 co-simulation master on fmpy, in libcosim's vocabulary: a
+SystemStructure (instances, connections, start values) as data, a Slave per FMU instance,
+the FixedStepAlgorithm (how time advances), the Execution (initialize, step,
+simulate_until, terminate), Observers (CSV recorder, time series) and Manipulators.
+It knows nothing about drivers, roads or costs."""
+from .algorithm import FixedStepAlgorithm
+from .errors import FmuCallFailed, StopRun, UserError
+from .execution import Execution, RunResult
+from .manipulators import Manipulator
+from .observers import CsvRecorder, Observer, TimeSeries, read_results
+from .slave import Slave
+from .system import Connection, Instance, Port, SystemStructure
+
+__all__ = ["FixedStepAlgorithm", "FmuCallFailed", "StopRun", "UserError", "Execution", "RunResult",
+           "Manipulator", "CsvRecorder", "Observer", "TimeSeries", "read_results", "Slave", "Connection",
+           "Instance", "Port", "SystemStructure"]

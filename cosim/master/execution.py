@@ -1,0 +1,185 @@
+"""The execution of a system: instances, an algorithm, manipulators and observers over time.
+
+    ex = Execution(system, FixedStepAlgorithm(1e-3), output_interval=0.01,
+                   manipulators=[...], observers=[CsvRecorder("results.csv")])
+    result = ex.run(until=7.0)            # initialize, simulate_until, terminate on every path
+
+or step by step: ex.initialize(); ex.step(); ex.simulate_until(2.0); ...; ex.terminate().
+Errors become a RunResult: an observer's StopRun keeps its status, an FMU that refuses a call
+gives "failed" with that FMU's own first error message. Bad input raises UserError before any
+FMU is instantiated.
+"""
+from __future__ import annotations
+
+import time as wallclock
+from dataclasses import dataclass
+
+from .algorithm import FixedStepAlgorithm, raw
+from .errors import FmuCallFailed, StopRun, UserError
+from .slave import Slave
+from .system import SystemStructure
+
+
+@dataclass
+class RunResult:
+    status: str            # ok | failed | the status of an observer's StopRun
+    message: str
+    t_end: float
+    wall_seconds: float
+    steps: int
+
+
+class Execution:
+    def __init__(self, system: SystemStructure, algorithm: FixedStepAlgorithm,
+                 output_interval: float | None = None, manipulators=(), observers=()):
+        self.system, self.algorithm = system, algorithm
+        h = algorithm.h
+        self.every = max(1, int(round((output_interval or h) / h)))
+        self.manipulators, self.observers = list(manipulators), list(observers)
+        self.slaves = {name: Slave(name, inst.fmu, inst.where) for name, inst in system.instances.items()}
+        for c in system.connections:
+            self.resolve(*c.source, ("output",))
+            self.resolve(*c.target, ("input",))
+        for m in self.manipulators:
+            self.resolve(m.instance, m.port, ("input",))
+        for name, inst in system.instances.items():
+            self.slaves[name].check_start_values(inst.start_values, inst.where)
+        self.k, self.result = 0, None
+        self._wall0 = None
+
+    # -- set-up queries ----------------------------------------------------------------
+    def resolve(self, instance: str, port: str, causality: tuple[str, ...]):
+        """The FMU variable behind a port; UserError if it does not exist with that causality."""
+        inst = self.system.instances[instance]
+        p = inst.port(port)
+        field = f"{instance}.ports.{port}" if inst.ports else f"{instance}.{port}"
+        self.slaves[instance].variable(p.variable, causality, inst.where, field)
+        return p
+
+    def recorded_columns(self):
+        """(column names instance.port, per slave: fmu output names, factors, offsets)."""
+        columns, plan = [], {}
+        for name, inst in self.system.instances.items():
+            port_of = {p.variable: (port, p) for port, p in inst.ports.items()}
+            outs = self.slaves[name].outputs()
+            factors, offsets = [], []
+            for var in outs:
+                port, p = port_of.get(var, (var, None))
+                columns.append(f"{name}.{port}")
+                factors.append(p.factor if p else 1.0)
+                offsets.append(p.offset if p else 0.0)
+            plan[name] = (outs, factors, offsets)
+        return columns, plan
+
+    def parameter_values(self) -> dict:
+        """instance -> every FMU parameter with the value this execution uses."""
+        return {name: self.slaves[name].parameter_values(inst.start_values)
+                for name, inst in self.system.instances.items()}
+
+    @property
+    def time(self) -> float:
+        return self.k * self.algorithm.h
+
+    # -- lifecycle ----------------------------------------------------------------------
+    def initialize(self):
+        """Instantiate, set start values, leave initialisation mode, observe t = 0."""
+        self._wall0 = wallclock.perf_counter()
+        for slave in self.slaves.values():
+            slave.instantiate()
+        for name, slave in self.slaves.items():
+            inst = self.system.instances[name]
+            slave.initialise(inst.start_values, inst.where)
+        self.algorithm.setup(self.system, self.slaves, self.manipulators)
+        columns, self._sample = self.recorded_columns()[0], self._sampler()
+        for obs in self.observers:
+            obs.start(columns)
+        self._exchange_and_observe()
+
+    def step(self):
+        """One macro step from t_k to t_k+1, then the exchange (and observation) at t_k+1."""
+        self.algorithm.do_step(self.time)
+        self.k += 1
+        self._exchange_and_observe()
+
+    def _exchange_and_observe(self):
+        t = self.time
+        self.algorithm.exchange(t)
+        if self.k % self.every == 0:
+            values = self._sample()
+            for obs in self.observers:
+                obs.observe(t, values)
+
+    def simulate_until(self, t_end: float) -> RunResult:
+        """Step until t_end (rounded to a whole number of steps). Returns the result so far;
+        after a stop or a failure the execution is over."""
+        if self.result is not None and self.result.status != "ok":
+            raise RuntimeError(f"the execution has ended ({self.result.status})")
+        n = int(round(t_end / self.algorithm.h))
+        step = self.step
+        try:
+            while self.k < n:
+                step()
+            self.result = self._result("ok", "")
+        except StopRun as err:
+            self.result = self._result(err.status, err.message)
+        except UserError:
+            raise
+        except Exception as err:
+            self.result = self._failed(err)
+        return self.result
+
+    def terminate(self):
+        """Terminate and free every instance (on every path), then stop the observers."""
+        for slave in self.slaves.values():
+            slave.close()
+        result = self.result or self._result("failed", "not run")
+        for obs in self.observers:
+            obs.stop(result)
+
+    def run(self, until: float) -> RunResult:
+        try:
+            try:
+                self.initialize()
+            except UserError:
+                raise
+            except StopRun as err:
+                self.result = self._result(err.status, err.message)
+                return self.result
+            except Exception as err:
+                self.result = self._failed(err)
+                return self.result
+            return self.simulate_until(until)
+        finally:
+            self.terminate()
+
+    # -- internals ----------------------------------------------------------------------
+    def _result(self, status, message) -> RunResult:
+        wall = wallclock.perf_counter() - self._wall0 if self._wall0 is not None else 0.0
+        return RunResult(status, message, self.time, wall, self.k)
+
+    def _failed(self, err) -> RunResult:
+        """An FMU refused a call: the root cause is that FMU's own first error message."""
+        if isinstance(err, FmuCallFailed):
+            self.slaves[err.args[0]].healthy = False
+        slaves = list(self.slaves.values())
+        culprit = next((s for s in slaves if any(st >= 3 for st, _ in s.messages)), None) or \
+            next((s for s in slaves if s.messages), None)
+        detail = f"{culprit.name}: {culprit.first_error()}" if culprit else str(err)
+        return self._result("failed", f"t = {self.time:.4f} s: {detail}")
+
+    def _sampler(self):
+        """sample(): every Real output of every instance, port transformations applied."""
+        _, plan = self.recorded_columns()
+        io = []
+        for name, (outs, factors, offsets) in plan.items():
+            fmu = self.slaves[name].fmu
+            io.append((raw(fmu, "fmi2GetReal"), fmu.component, *self.slaves[name].real_io(outs),
+                       tuple(zip(factors, offsets))))
+
+        def sample():
+            values = []
+            for get, comp, vrs, buf, n, transforms in io:
+                get(comp, vrs, n, buf)
+                values.extend([f * x + o for x, (f, o) in zip(buf, transforms)])
+            return values
+        return sample

@@ -1,0 +1,277 @@
+"""Scenarios as data: a TOML file -> a Scenario of four separate parts.
+
+    Experiment      what is done and measured: road, inputs, duration, amplitude window
+    ParameterValues the FMU parameter values per instance, and the driver's plant copy (D8)
+    Numerics        macro step, output interval, and the coupling (fixed, documented here)
+    CostSettings    the reference run and the co-contraction time factor of the costs (D9)
+
+The file keeps one [scenario] table for all of them:
+
+    [scenario]  name, description, thesis, duration, step, output_interval, road,
+                internal_model_copy ("adapted" | "nominal"), cocontraction_time_factor
+                ("measured" | number), amplitude_window (s, optional), reference
+    [driver] / [steering] / [vehicle]   parameter start values by FMU variable name
+    [[input]]   target = "INSTANCE.INPUT" or "front_axle_force" (with path = rack | body | both),
+                shape = smooth_step | pulse | sine | table | constant, and the shape's fields
+
+--set INSTANCE.PARAM=VALUE and --set scenario.KEY=VALUE pass the same checks as the file.
+Every problem is a UserError naming the file (or --set), the field and the fix.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from ..master import UserError
+from .checks import check_type, read_toml, unknown_key
+from .signals import OPTIONAL, SHAPE_FIELDS
+from .wiring import INSTANCES
+
+SCENARIO_DIR = Path(__file__).resolve().parent.parent.parent / "scenarios"
+DEFAULT_STEP = 1e-3
+# Largest macro step with which dlc_80 still runs stable and unclipped (measured,
+# docs/numerics.md): the contact + wheel + rack coupling across FMUs (interpretation H3).
+MAX_STABLE_STEP = 4e-3
+POSITIVE = {"vx", "m", "Iz", "a", "b", "J_s", "m_r", "r_swr", "i_sw", "e", "J_arm", "T_limit",
+            "f_act", "f_butterworth", "tau_visual", "n_visual_stages", "K_cont", "beta_act"}
+NON_NEGATIVE = {"b_sw", "k_s", "b_s", "b_r", "K_assist", "C_f", "C_r", "u_cc", "u_spin", "T_prev",
+                "tau_spin", "tau_gto", "tau_corr", "B_cont", "pac_D", "vehicle_width"}
+
+
+@dataclass
+class Experiment:
+    name: str
+    file: Path
+    description: str
+    thesis: str
+    duration: float
+    road: str = "straight"
+    inputs: list = field(default_factory=list)
+    amplitude_window: float | None = None     # measure amplitudes over the last ... s
+
+
+@dataclass
+class ParameterValues:
+    values: dict = field(default_factory=lambda: {k: {} for k in INSTANCES})
+    internal_model_copy: str = "adapted"      # "adapted": the driver knows the plant values set (D8)
+
+
+@dataclass
+class Numerics:
+    step: float = DEFAULT_STEP
+    output_interval: float = 0.01
+    # The coupling is fixed: recorded in every summary so that a result says how it was made.
+    algorithm: str = "fixed-step Jacobi"
+    input_extrapolation: str = "linear from the last two samples, inside each FMU (interpretation H1)"
+    max_stable_step: float = MAX_STABLE_STEP
+
+
+@dataclass
+class CostSettings:
+    reference: str | None = None              # scenario whose costs normalise P, MW, PW (D9)
+    cocontraction_time_factor: object = 1.0   # "measured" or a number in [0, 1]
+
+
+@dataclass
+class Scenario:
+    experiment: Experiment
+    parameters: ParameterValues
+    numerics: Numerics
+    costs: CostSettings
+    overrides: list = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        return self.experiment.name
+
+    @property
+    def file(self) -> Path:
+        return self.experiment.file
+
+    def describe(self) -> dict:
+        """What a summary records of the scenario."""
+        return {"file": str(self.file), "experiment": {k: v for k, v in asdict(self.experiment).items()
+                                                        if k not in ("file", "inputs")},
+                "inputs": [{k: v for k, v in i.items()} for i in self.experiment.inputs],
+                "numerics": asdict(self.numerics), "costs": asdict(self.costs), "overrides": list(self.overrides)}
+
+
+# [scenario] key -> (part, type)
+SCENARIO_KEYS = {"name": ("experiment", str), "description": ("experiment", str), "thesis": ("experiment", str),
+                 "duration": ("experiment", float), "road": ("experiment", str),
+                 "amplitude_window": ("experiment", float),
+                 "step": ("numerics", float), "output_interval": ("numerics", float),
+                 "internal_model_copy": ("parameters", str),
+                 "reference": ("costs", str), "cocontraction_time_factor": ("costs", (str, float))}
+REQUIRED = ("name", "description", "thesis", "duration")
+
+
+def resolve(name_or_path: str) -> Path:
+    """A scenario name from scenarios/ or a path to a TOML file."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        return p
+    return SCENARIO_DIR / f"{name_or_path}.toml"
+
+
+def load(name_or_path: str) -> Scenario:
+    path = resolve(name_or_path)
+    where = str(path)
+    data = read_toml(path, "scenario")
+    for key in data:
+        if key not in ("scenario", "input", *INSTANCES):
+            unknown_key(where, key, key, ("scenario", "input", *INSTANCES))
+    head = data.get("scenario")
+    if not isinstance(head, dict):
+        raise UserError(where, "[scenario]", "missing table", "add a [scenario] table with name, "
+                        "description, thesis and duration")
+    for key in REQUIRED:
+        if key not in head:
+            raise UserError(where, f"scenario.{key}", "missing", f"add {key} to [scenario]")
+    sc = Scenario(Experiment(name="", file=path, description="", thesis="", duration=0.0),
+                  ParameterValues(), Numerics(), CostSettings())
+    for key, value in head.items():
+        set_scenario_key(sc, key, value, where, f"scenario.{key}", base=path.parent)
+    for inst in INSTANCES:
+        table = data.get(inst, {})
+        if not isinstance(table, dict):
+            raise UserError(where, inst, "must be a table of parameter values", f"write [{inst}]")
+        for key, value in table.items():
+            set_parameter(sc, inst, key, value, where, f"{inst}.{key}")
+    inputs = data.get("input", [])
+    if not isinstance(inputs, list):
+        raise UserError(where, "input", "must be an array of tables", "write [[input]] entries")
+    sc.experiment.inputs = [_check_input(entry, where, f"input[{i}]") for i, entry in enumerate(inputs)]
+    check_numerics(sc, where, "scenario")
+    return sc
+
+
+def set_scenario_key(sc: Scenario, key: str, value, where: str, fieldname: str, base: Path):
+    """One [scenario] key into its part, checked; a road file path is resolved against base."""
+    if key not in SCENARIO_KEYS:
+        unknown_key(where, fieldname, key, SCENARIO_KEYS)
+    part, typ = SCENARIO_KEYS[key]
+    value = check_type(value, typ, where, fieldname)
+    if key == "duration" and not value > 0:
+        raise UserError(where, fieldname, f"must be > 0 s, got {value}", "give a positive duration")
+    if key in ("step", "output_interval", "amplitude_window") and not value > 0:
+        raise UserError(where, fieldname, f"must be > 0 s, got {value:g}", "give a positive time in s")
+    if key == "internal_model_copy" and value not in ("adapted", "nominal"):
+        raise UserError(where, fieldname, f"'{value}' is not adapted or nominal",
+                        "write internal_model_copy = \"adapted\" or \"nominal\"")
+    if key == "cocontraction_time_factor" and (isinstance(value, str) and value != "measured"
+                                               or not isinstance(value, str) and not 0 <= value <= 1):
+        raise UserError(where, fieldname, f"{value!r} is neither 'measured' nor a number in [0, 1]",
+                        "write \"measured\" or a fraction such as 1.0")
+    if key == "road" and value not in ("iso3888_1", "straight"):
+        road_path = (base / value).resolve()
+        if not road_path.is_file():
+            raise UserError(where, fieldname, f"road file not found: {road_path}",
+                            "give iso3888_1, straight or an x,y CSV path relative to the scenario")
+        value = str(road_path)
+    setattr(getattr(sc, part), key, value)
+
+
+def set_parameter(sc: Scenario, inst: str, key: str, value, where: str, fieldname: str):
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = float(value)
+        if not math.isfinite(value):
+            raise UserError(where, fieldname, f"must be finite, got {value!r}", "give a finite number")
+        if key in POSITIVE and not value > 0:
+            raise UserError(where, fieldname, f"must be > 0, got {value:g}", "give a physical, positive value")
+        if key in NON_NEGATIVE and value < 0:
+            raise UserError(where, fieldname, f"must be >= 0, got {value:g}", "give a non-negative value")
+    elif not isinstance(value, (str, bool)):
+        raise UserError(where, fieldname, f"expected a number, boolean or string, got {value!r}",
+                        "give a scalar value")
+    sc.parameters.values[inst][key] = value
+
+
+def _check_input(entry, where, fieldname):
+    if not isinstance(entry, dict):
+        raise UserError(where, fieldname, "must be a table", "write [[input]] with target and shape")
+    entry = dict(entry)
+    target = entry.pop("target", None)
+    shape = entry.pop("shape", None)
+    path = entry.pop("path", None)
+    if not isinstance(target, str):
+        raise UserError(where, f"{fieldname}.target", "missing", 'add target = "INSTANCE.INPUT" or "front_axle_force"')
+    if target == "front_axle_force":
+        if path not in ("rack", "body", "both"):
+            raise UserError(where, f"{fieldname}.path", f"{path!r} is not rack, body or both",
+                            'add path = "rack" (interpretation D4), "body" or "both"')
+    else:
+        inst, _, port = target.partition(".")
+        if inst not in INSTANCES or not port:
+            raise UserError(where, f"{fieldname}.target", f"'{target}' is not INSTANCE.INPUT",
+                            f"use one of {', '.join(INSTANCES)} followed by an input name")
+        if path is not None:
+            raise UserError(where, f"{fieldname}.path", "only front_axle_force takes a path", "remove path")
+    if shape not in SHAPE_FIELDS:
+        raise UserError(where, f"{fieldname}.shape", f"unknown shape {shape!r}", f"use one of {', '.join(SHAPE_FIELDS)}")
+    fields = {}
+    for key, value in entry.items():
+        if key not in SHAPE_FIELDS[shape]:
+            unknown_key(where, f"{fieldname}.{key}", key, SHAPE_FIELDS[shape])
+        fields[key] = check_type(value, SHAPE_FIELDS[shape][key], where, f"{fieldname}.{key}")
+    for key in SHAPE_FIELDS[shape]:
+        if key not in fields and key not in OPTIONAL:
+            raise UserError(where, f"{fieldname}.{key}", "missing", f"add {key} for shape {shape}")
+    for key in ("duration", "edge", "frequency"):
+        if key in fields and fields[key] <= 0:
+            raise UserError(where, f"{fieldname}.{key}", f"must be > 0, got {fields[key]}", "give a positive value")
+    if shape == "table" and (len(fields["time"]) != len(fields["value"]) or len(fields["time"]) < 2):
+        raise UserError(where, f"{fieldname}.time", "time and value need the same length >= 2", "fix the table")
+    return {"target": target, "path": path, "shape": shape, "fields": fields}
+
+
+def apply_overrides(sc: Scenario, sets: list[str]):
+    """--set INSTANCE.PARAM=VALUE or scenario.KEY=VALUE (VALUE as a TOML literal, else a string)."""
+    for item in sets:
+        lhs, eq, rhs = item.partition("=")
+        inst, _, key = lhs.strip().partition(".")
+        if not eq or inst not in (*INSTANCES, "scenario") or not key:
+            raise UserError("--set", item, "expected INSTANCE.PARAM=VALUE",
+                            f"e.g. --set driver.u_cc=0.5 (instances: {', '.join(INSTANCES)}, or scenario)")
+        try:
+            value = tomllib.loads(f"v = {rhs.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = rhs.strip()
+        if inst == "scenario":
+            if key == "name":
+                unknown_key("--set", lhs.strip(), key, set(SCENARIO_KEYS) - {"name"})
+            set_scenario_key(sc, key, value, "--set", lhs.strip(), base=Path.cwd())
+        else:
+            set_parameter(sc, inst, key, value, "--set", lhs.strip())
+        sc.overrides.append(item)
+    check_numerics(sc, "--set", "scenario")
+
+
+def set_numerics(sc: Scenario, step: float | None = None, output_interval: float | None = None):
+    """--step and --output-interval of the command line, checked like the file's values."""
+    if step is not None:
+        set_scenario_key(sc, "step", step, "--step", "step", Path.cwd())
+    if output_interval is not None:
+        set_scenario_key(sc, "output_interval", output_interval, "--output-interval", "output_interval", Path.cwd())
+    check_numerics(sc, "--step" if step is not None else str(sc.file), "scenario")
+
+
+def check_numerics(sc: Scenario, where: str, prefix: str):
+    n = sc.numerics
+    if n.step > MAX_STABLE_STEP + 1e-12:
+        raise UserError(where, f"{prefix}.step", f"macro step {n.step:g} s exceeds the largest stable step "
+                        f"{MAX_STABLE_STEP:g} s of this system (interpretation H3, docs/numerics.md)",
+                        f"use a step <= {MAX_STABLE_STEP:g} s")
+    if n.output_interval < n.step - 1e-12:
+        raise UserError(where, f"{prefix}.output_interval", f"{n.output_interval:g} s is shorter "
+                        f"than the macro step {n.step:g} s", "give an output interval >= the step")
+
+
+def list_scenarios():
+    out = []
+    for path in sorted(SCENARIO_DIR.glob("*.toml")):
+        head = tomllib.loads(path.read_text()).get("scenario", {})
+        out.append((path.stem, head.get("thesis", ""), head.get("description", "")))
+    return out

@@ -1,0 +1,32 @@
+"""The controllability watch (interpretation D9): a run that leaves the road by more than
+limit_m, or diverges, is uncontrollable, never a number."""
+from __future__ import annotations
+
+import math
+
+from ..master import Observer, StopRun
+
+
+class ControllabilityWatch(Observer):
+    """Diverged: non-finite values, or the steering wheel beyond two turns (a 14.7:1 rack
+    reaches its lock at about 1.5 turns), which also catches runs without a road."""
+
+    SW_LIMIT_RAD = 4 * math.pi
+
+    def __init__(self, road, limit_m: float = 5.0):
+        self.road, self.limit = road, limit_m
+
+    def start(self, columns):
+        self.iX, self.iY = columns.index("vehicle.X"), columns.index("vehicle.Y")
+        self.isw = columns.index("steering.sw_angle") if "steering.sw_angle" in columns else None
+
+    def observe(self, t, values):
+        if not all(map(math.isfinite, values)):
+            raise StopRun("uncontrollable", f"non-finite values at t = {t:.3f} s")
+        if self.isw is not None and abs(values[self.isw]) > self.SW_LIMIT_RAD:
+            raise StopRun("uncontrollable", f"steering wheel beyond two turns ({values[self.isw]:+.1f} rad) "
+                          f"at t = {t:.3f} s")
+        if self.road is not None:
+            err = values[self.iY] - float(self.road.y_at(values[self.iX]))
+            if abs(err) > self.limit:
+                raise StopRun("uncontrollable", f"vehicle left the road by {err:+.2f} m at t = {t:.3f} s")
