@@ -4,7 +4,7 @@
 
 Each FMU bundles the physics core (nms_models) and fmus_src/fmu_base.py as one package
 named after a hash of their sources, and its wrapper under a hashed module name: every
-pythonfmu FMU shares the host's one interpreter (SPEC H4), so FMUs from different builds
+pythonfmu FMU shares the host's one interpreter (interpretation H4), so FMUs from different builds
 never import each other's code. The model description is completed with units,
 UnitDefinitions and InitialUnknowns, which pythonfmu does not write.
 """

@@ -4,15 +4,15 @@ and the monolithic reference, all measured in one run.
 
     python benchmarks/bench_cosim.py [--fmus DIR] [--repeat N]
 
-(1a) cosim.execution.Execution.run on dlc_80 (RunResult.wall_seconds: includes FMU
-     instantiation and initialisation, not the final terminate/free)
-(1b) the whole cosim.runner.run(sc, out, plots=False) call (build_system, instantiation,
+(1a) cosim.master.Execution.run on dlc_80 with no observers (RunResult.wall_seconds: includes
+     FMU instantiation and initialisation, not the final terminate/free)
+(1b) the whole cosim.nms.run.run(sc, out, plots=False) call (build_system, instantiation,
      CSV recording, controllability watch, metrics)
 (2)  the same Execution (same CONNECTIONS, instance names, manipulators, step, duration and
      output interval) stepping three trivial pythonfmu FMUs with the ports of ours and a
      do_step that does nothing: the FMI-call floor. Two variants: plain pythonfmu
      Fmi2Slave accessors, and the ThinSlave get_real/set_real of fmus_src/fmu_base.py.
-(3)  cosim.reference.MonolithicReference(sc, params).run(duration, output_times)
+(3)  cosim.nms.reference.MonolithicReference(sc).run(duration, output_times)
 (4)  ratios, and a cProfile breakdown of one dlc_80 Execution.run.
 
 Timings are medians over --repeat rounds, the measurements interleaved inside each round so
@@ -40,12 +40,14 @@ ROOT = Path(__file__).resolve().parent.parent
 FMUS_SRC = ROOT / "fmus_src"
 SCENARIO = "dlc_80"
 STEP = 1e-3
+sys.path.insert(0, str(ROOT))
+import build_fmus  # noqa: E402
+from cosim.nms.wiring import MODEL_OF  # noqa: E402
+
 # instance -> (our model, wrapper source, physics module, stepper class)
-MODELS = {
-    "driver": ("DriverNMS", "driver_nms.py", "driver", "DriverStepper"),
-    "steering": ("SteeringSystem", "steering_system.py", "steering", "SteeringStepper"),
-    "vehicle": ("VehicleBicycle", "vehicle_bicycle.py", "vehicle", "VehicleStepper"),
-}
+PHYSICS = {"driver": ("driver", "DriverStepper"), "steering": ("steering", "SteeringStepper"),
+           "vehicle": ("vehicle", "VehicleStepper")}
+MODELS = {inst: (MODEL_OF[inst], build_fmus.WRAPPERS[MODEL_OF[inst]], *PHYSICS[inst]) for inst in MODEL_OF}
 
 TRIVIAL_TEMPLATE = '''\
 """Trivial twin of {model} (benchmark only): the same Real input/output port names, no
@@ -76,18 +78,13 @@ class {cls}(Fmi2Slave):
 {accessors}'''
 
 
-# -- source introspection (ast only: nothing of fmus_src is imported here) -------------------
-def _module_dicts(path: Path, names=("INPUTS", "OUTPUTS")) -> dict:
-    tree = ast.parse(path.read_text())
-    found = {}
-    for node in tree.body:
-        if isinstance(node, ast.Assign) and len(node.targets) == 1 and \
-                isinstance(node.targets[0], ast.Name) and node.targets[0].id in names:
-            found[node.targets[0].id] = ast.literal_eval(node.value)
-    missing = set(names) - set(found)
-    if missing:
-        raise SystemExit(f"bench_cosim: {path} has no literal {', '.join(sorted(missing))}")
-    return found
+# -- introspection (ast and model descriptions only: nothing of fmus_src is imported here) ----
+def _ports(fmu: Path) -> dict:
+    """INPUTS and OUTPUTS (Real) of one of our built FMUs, from its model description."""
+    from fmpy import read_model_description
+    md = read_model_description(str(fmu))
+    return {kind: [v.name for v in md.modelVariables if v.causality == causality and v.type == "Real"]
+            for kind, causality in (("INPUTS", "input"), ("OUTPUTS", "output"))}
 
 
 def _methods_source(path: Path, cls: str, methods) -> str:
@@ -139,12 +136,7 @@ def check_build(fmu_dir: Path):
         if not (fmu_dir / f"{model}.fmu").is_file():
             raise SystemExit(f"bench_cosim: {fmu_dir / (model + '.fmu')} not found: run 'cosim build' "
                              "or give --fmus DIR")
-    sys.path.insert(0, str(ROOT))
-    try:
-        import build_fmus
-        current = build_fmus.source_hash()
-    finally:
-        sys.path.remove(str(ROOT))
+    current = build_fmus.source_hash()
     _, tags = fmu_code_map(fmu_dir)
     if tags != {current}:
         return f"STALE: FMUs built from sources {sorted(tags)}, sources now {current}; run 'cosim build'"
@@ -152,8 +144,9 @@ def check_build(fmu_dir: Path):
 
 
 # -- the trivial FMUs --------------------------------------------------------------------------
-def build_trivial(tmp: Path, variant: str) -> dict:
-    """instance -> path of a trivial FMU. variant: plain | thin (ThinSlave accessors)."""
+def build_trivial(tmp: Path, variant: str, fmu_dir: Path) -> dict:
+    """instance -> path of a trivial FMU with the ports of ours in fmu_dir. variant: plain |
+    thin (ThinSlave accessors)."""
     from pythonfmu.builder import FmuBuilder
     accessors = "" if variant == "plain" else _methods_source(
         FMUS_SRC / "fmu_base.py", "ThinSlave", ("get_real", "set_real", "_real_names"))
@@ -162,7 +155,7 @@ def build_trivial(tmp: Path, variant: str) -> dict:
     paths = {}
     saved_path = list(sys.path)
     for inst, (model, wrapper, *_) in MODELS.items():
-        ports = _module_dicts(FMUS_SRC / wrapper)
+        ports = _ports(fmu_dir / f"{model}.fmu")
         module = f"bench_trivial_{Path(wrapper).stem}_{variant}_{os.getpid()}"
         cls = f"BenchTrivial{model}{variant.capitalize()}"
         script = src / f"{module}.py"
@@ -183,74 +176,78 @@ def build_trivial(tmp: Path, variant: str) -> dict:
 # -- the measurements --------------------------------------------------------------------------
 class Bench:
     def __init__(self, fmu_dir: Path, tmp: Path):
-        from cosim import scenario
-        from cosim.system import CONNECTIONS, Instance, SystemStructure
+        from cosim.master import Instance, SystemStructure
+        from cosim.nms import run, scenario
+        from cosim.nms.wiring import CONNECTIONS
         self.fmu_dir, self.tmp = fmu_dir, tmp
         self.sc = sc = scenario.load(SCENARIO)
-        self.system, self.params, self.manipulators = scenario.build_system(sc, fmu_dir)
+        scenario.set_numerics(sc, step=STEP)
+        self.system, self.manipulators = run.build_system(sc, fmu_dir)
         self.floors = {}
         for variant in ("plain", "thin"):
-            paths = build_trivial(tmp, variant)
+            paths = build_trivial(tmp, variant, fmu_dir)
             self.floors[variant] = SystemStructure(
-                {name: Instance(name, paths[name], {}, {}, "bench_cosim") for name in MODELS},
-                CONNECTIONS)
-        n = int(round(sc.duration / sc.output_interval))
-        self.output_times = np.linspace(0.0, n * sc.output_interval, n + 1)
+                {name: Instance(name, paths[name], {}, {}, "bench_cosim") for name in MODELS}, CONNECTIONS)
+        self.duration, self.output_interval = sc.experiment.duration, sc.numerics.output_interval
+        n = int(round(self.duration / self.output_interval))
+        self.output_times = np.linspace(0.0, n * self.output_interval, n + 1)
         self.runs = 0
 
-    def execution(self, system, duration=None):
-        from cosim.execution import Execution
-        sc = self.sc
-        return Execution(system, STEP, sc.duration if duration is None else duration,
-                         self.manipulators, sc.output_interval)
+    def execution(self, system):
+        from cosim.master import Execution, FixedStepAlgorithm
+        return Execution(system, FixedStepAlgorithm(STEP), self.output_interval, self.manipulators)
 
-    def _run(self, system, start_values, duration=None) -> float:
-        result = self.execution(system, duration).run(start_values)
+    def _run(self, system, duration=None) -> float:
+        result = self.execution(system).run(until=self.duration if duration is None else duration)
         if result.status != "ok":
             raise SystemExit(f"bench_cosim: run ended '{result.status}': {result.message}")
         return result.wall_seconds
 
     def ours(self, duration=None):
-        return self._run(self.system, self.params, duration)
+        return self._run(self.system, duration)
 
     def floor(self, variant, duration=None):
-        return self._run(self.floors[variant], {}, duration)
+        return self._run(self.floors[variant], duration)
 
     def runner(self):
-        from cosim import runner
+        from cosim.nms import run
         self.runs += 1
         out = self.tmp / f"runner_{self.runs}"
         t0 = time.perf_counter()
-        summary = runner.run(self.sc, out, step=STEP, fmu_dir=self.fmu_dir, plots=False)
+        summary = run.run(self.sc, out, fmu_dir=self.fmu_dir, plots=False)
         wall = time.perf_counter() - t0
         if summary["status"] != "ok":
-            raise SystemExit(f"bench_cosim: runner.run ended '{summary['status']}': {summary.get('message')}")
+            raise SystemExit(f"bench_cosim: run.run ended '{summary['status']}': {summary.get('message')}")
         shutil.rmtree(out, ignore_errors=True)
         return wall
 
     def reference(self):
-        from cosim.reference import MonolithicReference
+        from cosim.nms.reference import MonolithicReference
         t0 = time.perf_counter()
-        MonolithicReference(self.sc, self.params).run(self.sc.duration, self.output_times)
+        MonolithicReference(self.sc).run(self.duration, self.output_times)
         return time.perf_counter() - t0
 
     def profile(self):
         ex = self.execution(self.system)
         prof = cProfile.Profile()
         prof.enable()
-        result = ex.run(self.params)
+        result = ex.run(until=self.duration)
         prof.disable()
         return result, pstats.Stats(prof)
 
 
 def breakdown(stats: pstats.Stats, targets: dict):
-    """(total, rows) with the cumulative seconds of the wrappers, steppers, accessors, setup."""
+    """(total, master loop self time, rows) with the cumulative seconds of the wrappers,
+    steppers, accessors, set-up and tear-down."""
     entries = stats.stats      # (file, line, name) -> (cc, nc, tottime, cumtime, callers)
-    run = [(k, v) for k, v in entries.items()
-           if k[2] == "run" and k[0].endswith(os.path.join("cosim", "execution.py"))]
+    master = os.path.join("cosim", "master")
+    run = [v for k, v in entries.items() if k[2] == "run" and k[0].endswith(os.path.join(master, "execution.py"))]
     if len(run) != 1:
         raise SystemExit("bench_cosim: Execution.run not found in the profile")
-    (run_key, (_, _, run_self, total, _)), = run
+    total = run[0][3]
+    loop_self = sum(v[2] for k, v in entries.items() if master in k[0]
+                    and k[2] in ("simulate_until", "step", "_exchange_and_observe", "do_step", "exchange"))
+    loop_self += sum(v[2] for k, v in entries.items() if k[0] == "<exchange>")
 
     def cum(match):
         keys = [k for k in entries if match(k)]
@@ -263,9 +260,9 @@ def breakdown(stats: pstats.Stats, targets: dict):
     found["get_real"] = cum(lambda k: k[2] == "get_real")
     found["set_real"] = cum(lambda k: k[2] == "set_real")
     found["setup"] = cum(lambda k: k[2] in ("instantiate", "initialise") and
-                         k[0].endswith(os.path.join("cosim", "slave.py")))
-    found["teardown"] = cum(lambda k: k[2] == "close" and k[0].endswith(os.path.join("cosim", "slave.py")))
-    return total, run_self, found
+                         k[0].endswith(os.path.join(master, "slave.py")))
+    found["teardown"] = cum(lambda k: k[2] == "close" and k[0].endswith(os.path.join(master, "slave.py")))
+    return total, loop_self, found
 
 
 def fmt_runs(xs):
@@ -285,7 +282,7 @@ def main(argv=None):
     with tempfile.TemporaryDirectory(prefix="bench_cosim_") as tmpd:
         bench = Bench(fmu_dir, Path(tmpd))
         sc = bench.sc
-        n_steps = int(round(sc.duration / STEP))
+        n_steps = int(round(bench.duration / STEP))
         t_built = time.perf_counter()
         # warm-up, untimed: the first instantiation imports each FMU's Python modules
         bench.ours(), bench.floor("plain"), bench.floor("thin"), bench.runner()
@@ -307,16 +304,16 @@ def main(argv=None):
         total, run_self, found = breakdown(stats, targets)
     t_all = time.perf_counter() - t_start
 
-    D = sc.duration
+    D = bench.duration
     print(f"bench_cosim: scenario {sc.name}, macro step {STEP * 1e3:g} ms, {D:g} s simulated "
-          f"({n_steps} steps), output interval {sc.output_interval:g} s")
+          f"({n_steps} steps), output interval {bench.output_interval:g} s")
     print(f"FMUs: {fmu_dir} ({build_state})")
     print(f"median of {repeat} interleaved rounds; python {sys.version.split()[0]}, "
           f"{os.cpu_count()} CPUs, load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print()
     print(f"{'':44s}{'wall s/sim s':>13s}{'RTF':>8s}{'median s':>10s}   runs [s]")
     rows = [("(1a) ours: Execution.run", "ours"),
-            ("(1b) ours: runner.run(plots=False), whole", "runner"),
+            ("(1b) ours: nms.run.run(plots=False), whole", "runner"),
             ("(2)  floor: 3 trivial pythonfmu FMUs", "floor"),
             ("(2') floor, ThinSlave get/set_real", "thin"),
             ("(3)  monolithic reference (DOP853)", "ref")]
@@ -338,7 +335,7 @@ def main(argv=None):
     print(f"  ours / floor'            {med['ours'] / med['thin']:6.2f}   "
           f"(loop only {(med['ours'] - med['ours0']) / (med['thin'] - med['thin0']):.2f})")
     print(f"  reference / ours         {med['ref'] / med['ours']:6.2f}")
-    print(f"  runner.run / Execution   {med['runner'] / med['ours']:6.2f}")
+    print(f"  nms.run.run / Execution  {med['runner'] / med['ours']:6.2f}")
     body = med["ours"] - med["floor"]
     print(f"  unprofiled split: ours - floor = {body:.3f} s in the do_step bodies (physics + wrapper "
           f"glue), {100 * body / med['ours']:.0f} % of ours; the floor's {100 * med['floor'] / med['ours']:.0f} % "
@@ -367,7 +364,7 @@ def main(argv=None):
     line("remainder (FMI/ctypes + master loop)", remainder)
     line("of which set-up (Slave.instantiate/initialise)", found["setup"][0], indent=4)
     line("of which tear-down (Slave.close, not in wall)", found["teardown"][0], indent=4)
-    line("of which Execution.run self time", run_self, indent=4)
+    line("of which master loop self time (step, exchange)", run_self, indent=4)
     missing = [k for k, v in found.items() if v[1] == 0]
     if missing:
         print(f"  WARNING: not found in the profile: {', '.join(missing)}")

@@ -14,9 +14,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from cosim import sweep  # noqa: E402
-from cosim.batch import Batch  # noqa: E402
-from cosim.runner import DEFAULT_FMU_DIR  # noqa: E402
+from cosim.nms.run import DEFAULT_FMU_DIR  # noqa: E402
+from cosim.studies import sweep  # noqa: E402
+from cosim.studies.runs import Batch  # noqa: E402
 
 
 def timed(spec, fmu_dir, workers):

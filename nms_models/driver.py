@@ -2,18 +2,18 @@
 
 Signal flow (one place, used by the FMU stepper below and by cosim.nms.reference):
 
-  preview output p (or an imposed angle) --visual lag (SPEC D5)--> theta_d
+  preview output p (or an imposed angle) --visual lag (interpretation D5)--> theta_d
   theta_d --inverse internal model--> T_ff, moving reference th_ref / w_ref
-  T_brain = limiter(T_ff + T_corr)                       (SPEC D11)
+  T_brain = limiter(T_ff + T_corr)                       (interpretation D11)
   u_act   = T_brain + T_spin + T_gto                     (neural signals)
   arm block (nms.arm_system): activation, inertia, intrinsic, contact -> T_hand
   T_spin(t) = -(K_p e_th + K_v e_w)(t - tau_spin),  e = arm - reference
   T_gto(t)  = -K_gto T_m(t - tau_gto)
   T_corr(t) = PID(th_sw_exp - th_sw)(t - tau_corr)     (correction torque, 5.1.2)
 
-Variants: "nms" (chapter 5), "original" (Abbink, SPEC D6: fixed reference 0, brain
+Variants: "nms" (chapter 5), "original" (Abbink, interpretation D6: fixed reference 0, brain
 command K_brain_original * theta_d, no inverse model, no correction), "preview_only"
-(SPEC D7: intrinsic, spindles, GTO and correction off) and "angle_servo" (SPEC D7
+(interpretation D7: intrinsic, spindles, GTO and correction off) and "angle_servo" (interpretation D7
 baseline: T_hand = expected hand torque + PD on the expected wheel angle).
 """
 from __future__ import annotations
@@ -92,7 +92,7 @@ def driver_from_parameters(values: dict) -> "NMSDriver":
 
 
 def erlang_lag(n_signals: int, n_stages: int, tau: float) -> LinearSystem:
-    """n equal first-order stages with mean delay tau on each of n_signals (SPEC D5)."""
+    """n equal first-order stages with mean delay tau on each of n_signals (interpretation D5)."""
     k = n_stages / tau
     one = np.diag(np.full(n_stages, -k)) + np.diag(np.full(n_stages - 1, k), -1)
     b = np.zeros((n_stages, 1)); b[0, 0] = k
@@ -103,7 +103,7 @@ def erlang_lag(n_signals: int, n_stages: int, tau: float) -> LinearSystem:
 
 def smith_perception(vehicle: BicycleVehicle, i_sw: float, n_stages: int, tau_visual: float,
                      tau_proprio: float) -> LinearSystem:
-    """The Smith predictor's perception (SPEC D5): inputs [X, Y, psi, vy, r, sw_angle].
+    """The Smith predictor's perception (interpretation D5): inputs [X, Y, psi, vy, r, sw_angle].
 
     The pose is perceived through the Erlang visual lag E; the driver's own vehicle model
     (local_motion_matrices), driven by the steering angle felt through a proprioceptive
@@ -251,7 +251,7 @@ class DriverStepper:
 
     Inputs arrive sampled at t_k. Held inputs are extrapolated linearly from the last
     two samples inside the step, delayed signals are interpolated from their history,
-    and every linear block is advanced exactly (lti.RampHoldDiscretisation): SPEC H1.
+    and every linear block is advanced exactly (lti.RampHoldDiscretisation): interpretation H1.
     The spindle torque is linear in the delayed errors, so the torque itself is delayed.
     """
 

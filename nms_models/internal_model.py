@@ -1,4 +1,4 @@
-"""The driver's inverse internal models (thesis 5.1.2, Fig. 13, 6.4; SPEC D8).
+"""The driver's inverse internal models (thesis 5.1.2, Fig. 13, 6.4; interpretation D8).
 
 The brain's model of its own arm, the steering system and the vehicle, linearised:
 input = brain command (activation input), output = steering-wheel angle. It is
@@ -11,7 +11,7 @@ by the input that makes its output follow y_f exactly. Then u(s)/theta_d(s) = Bw
 the copy's arm angle and rate are the expected hand position (the moving reference,
 5.1.1), and its poles are the zeros of G plus Butterworth poles.
 
-SPEC D8 variants: "full" (arm + steering + vehicle, relative degree 5), "vehicle_only"
+interpretation D8 variants: "full" (arm + steering + vehicle, relative degree 5), "vehicle_only"
 (steering + vehicle, relative degree 2: the driver ignores his arm), "second_order"
 (K + B s + J s^2 fitted to the full inverse) and "zeroth_order" (its static gain).
 """
@@ -47,7 +47,7 @@ def steering_vehicle(**plant) -> LinearSystem:
 
 def arm_steering_vehicle(J_arm, K_cont, B_cont, f_act, beta_act, **plant) -> LinearSystem:
     """Linearised G: brain command -> [th_sw, w_sw, th_a, w_a, T_hand]; 10 states
-    [T_m, T_m', th_a, w_a | th_sw, w_sw, x, x', vy, r] (SPEC D8)."""
+    [T_m, T_m', th_a, w_a | th_sw, w_sw, x, x', vy, r] (interpretation D8)."""
     arm = arm_system(J_arm, K_cont, B_cont, f_act, beta_act)        # on the reference: no T_int
     sv = steering_vehicle(**plant)
     n = 10
@@ -152,7 +152,7 @@ def fit_second_order(full: LinearSystem, f_lo: float = 0.01, f_hi: float = 2.0, 
     plot). K is the static gain H(0); B and J minimise the squared log-magnitude error on 60
     log-spaced points from f_lo to f_hi Hz (the manoeuvre band), with B >= B_min. A fit of
     real and imaginary parts cannot work: at low frequency H behaves as a negative damping of
-    about -0.22 Nm s/rad (its zeros are the unstable pair of SPEC H2), which a mass-spring-
+    about -0.22 Nm s/rad (its zeros are the unstable pair of interpretation H2), which a mass-spring-
     damper cannot have. Returns (K, B, J); Table 2 values give (0.93, 0.21, 0.40)."""
     from scipy.optimize import least_squares
     w = 2 * np.pi * np.logspace(np.log10(f_lo), np.log10(f_hi), 60)
@@ -174,7 +174,7 @@ def polynomial_inverse_model(K: float, B: float, J: float, f_cut: float) -> Line
 
 
 def make_internal_model(kind: str, G: LinearSystem, f_cut: float, plant: dict) -> LinearSystem:
-    """One of SPEC D8's internal models, from the linearised plant G and its parameters."""
+    """One of interpretation D8's internal models, from the linearised plant G and its parameters."""
     if kind not in INTERNAL_MODELS:
         raise ValueError(f"internal_model must be one of {', '.join(INTERNAL_MODELS)}; got {kind!r}")
     if kind == "vehicle_only":

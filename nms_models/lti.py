@@ -2,7 +2,7 @@
 
 Every linear block of the model is stated once in continuous time (A, B, C, D).
 The FMUs advance it exactly over a macro step for an input that is linear in time
-inside the step (first-order hold of interpolated or extrapolated samples, SPEC H1);
+inside the step (first-order hold of interpolated or extrapolated samples, interpretation H1);
 the monolithic reference integrates the same (A, B) with a standard ODE solver.
 """
 from __future__ import annotations
@@ -108,7 +108,7 @@ class DelayLine:
 def smooth_transition(s: float) -> float:
     """C3 step from 0 (s <= 0) to 1 (s >= 1): the 7th-order polynomial 35s^4 - 84s^5 + 70s^6 - 20s^7.
 
-    First to third derivatives vanish at both ends (SPEC H1): imposed steps and pulse
+    First to third derivatives vanish at both ends (interpretation H1): imposed steps and pulse
     edges reach the inverse internal model without kinks.
     """
     if s <= 0.0:

@@ -61,5 +61,5 @@ def arm_system(J_arm, K_cont, B_cont, f_act, beta_act, K_int=0.0, B_int=0.0) -> 
 
 
 def torque_limiter(T: float, T_limit: float) -> float:
-    """Section 5.1.2, SPEC D11: saturates the brain command only."""
+    """Section 5.1.2, interpretation D11: saturates the brain command only."""
     return T_limit if T > T_limit else (-T_limit if T < -T_limit else T)

@@ -1,4 +1,4 @@
-"""Road centre lines: ISO 3888-1 double lane change (SPEC D10), straight road, user CSV.
+"""Road centre lines: ISO 3888-1 double lane change (interpretation D10), straight road, user CSV.
 
 A road is a dense polyline (X, Y) with heading; ``Road.errors`` gives the signed
 lateral offset of the road from a point and the road heading there (thesis Fig. 8).
@@ -81,10 +81,10 @@ def blended_ramp(u: float, length: float, sigma: float) -> float:
 
 
 def iso3888_1(vehicle_width=1.85, x_start=20.0, lead_out=15.0, corner_sigma=3.0, spacing=SPACING):
-    """ISO 3888-1 centre line (SPEC D10): sections 15 / 30 / 25 / 25 / 15 m plus an exit.
+    """ISO 3888-1 centre line (interpretation D10): sections 15 / 30 / 25 / 25 / 15 m plus an exit.
 
     The lane centres are joined by straight lines across the 30 m and 25 m gaps and the
-    corners are rounded with a Gaussian of width corner_sigma (C-infinity, SPEC H1). The
+    corners are rounded with a Gaussian of width corner_sigma (C-infinity, interpretation H1). The
     side-lane centre is offset by 3.5 + 0.05 w. Returns (Road, cones) where cones lists
     (x_from, x_to, y_centre, width) per lane.
     """

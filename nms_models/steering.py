@@ -1,4 +1,4 @@
-"""Steering system: wheel, column, rack, power assist and ratio (eq. 16-20 made consistent, SPEC D2).
+"""Steering system: wheel, column, rack, power assist and ratio (eq. 16-20 made consistent, interpretation D2).
 
     J_s th''  = T_hand - T_s - b_sw th'                                   (16)
     T_s       = k_s (th - r_swr x) + b_s (th' - r_swr x')                 (17)
@@ -57,7 +57,7 @@ def steering_system(J_s, b_sw, k_s, b_s, m_r, b_r, r_swr, i_sw, e, K_assist, **_
 
 class SteeringStepper:
     """Exact macro step of the steering system for inputs extrapolated linearly from
-    their last two samples (SPEC H1); outputs at the step's end."""
+    their last two samples (interpretation H1); outputs at the step's end."""
 
     def __init__(self, system: LinearSystem, h: float):
         from .lti import RampHoldDiscretisation

@@ -1,7 +1,7 @@
-"""2-DOF bicycle vehicle (thesis eq. 1-14, Table 2, SPEC D1) with global pose.
+"""2-DOF bicycle vehicle (thesis eq. 1-14, Table 2, interpretation D1) with global pose.
 
 States x = [vy, yaw_rate, X, Y, psi]; inputs delta (road-wheel angle, rad) and
-F_dist_front (lateral force on the body at the front axle, N; the "body" path of SPEC D4).
+F_dist_front (lateral force on the body at the front axle, N; the "body" path of interpretation D4).
 ISO 8855 axes: x forward, y left, z up; positive delta turns left.
 """
 from __future__ import annotations
@@ -62,7 +62,7 @@ class BicycleVehicle:
         return Fyf, alpha_f, (Fyf + F_dist_front + Fyr) / self.m
 
     def step_rk4(self, x, delta0, ddelta_dt, F0, dF_dt, h, n_sub):
-        """Advance over h with inputs linear in time inside the step (SPEC H1), RK4 sub-steps."""
+        """Advance over h with inputs linear in time inside the step (interpretation H1), RK4 sub-steps."""
         dt = h / n_sub
         f = self.derivatives
         vy, r, X, Y, psi = x
@@ -86,7 +86,7 @@ class BicycleVehicle:
 
     # -- linear model (eq. 12) -----------------------------------------------------------
     def lateral_matrices(self):
-        """Eq. (12) with SPEC D1's 1/I: x = [vy, r], u = delta; plus the front slip row."""
+        """Eq. (12) with interpretation D1's 1/I: x = [vy, r], u = delta; plus the front slip row."""
         vx, m, Iz, a, b, Cf, Cr = self.vx, self.m, self.Iz, self.a, self.b, self.C_f, self.C_r
         A = np.array([[-(Cf + Cr) / (m * vx), (-a * Cf + b * Cr) / (m * vx) - vx],
                       [(-a * Cf + b * Cr) / (Iz * vx), -(a * a * Cf + b * b * Cr) / (Iz * vx)]])
@@ -116,7 +116,7 @@ class BicycleVehicle:
 
 class VehicleStepper:
     """Macro step of the bicycle: inputs extrapolated linearly from their last two samples
-    (SPEC H1), RK4 sub-steps of at most max_substep."""
+    (interpretation H1), RK4 sub-steps of at most max_substep."""
 
     def __init__(self, model: BicycleVehicle, h: float, max_substep: float = 1e-3):
         self.model, self.h = model, h

@@ -112,6 +112,8 @@ class Execution:
     def simulate_until(self, t_end: float) -> RunResult:
         """Step until t_end (rounded to a whole number of steps). Returns the result so far;
         after a stop or a failure the execution is over."""
+        if self._wall0 is None:
+            raise RuntimeError("initialize() the execution first")
         if self.result is not None and self.result.status != "ok":
             raise RuntimeError(f"the execution has ended ({self.result.status})")
         n = int(round(t_end / self.algorithm.h))

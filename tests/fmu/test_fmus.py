@@ -1,11 +1,19 @@
-"""The three FMUs: fmpy validation, standalone runs, self-contained bundles (SPEC H4)."""
+"""The three FMUs: fmpy validation, standalone runs, self-contained bundles (interpretation H4)."""
 import zipfile
 
 import fmpy
 import pytest
 from fmpy.validation import validate_fmu
 
-MODELS = ("DriverNMS", "SteeringSystem", "VehicleBicycle")
+import build_fmus
+from cosim.nms.wiring import MODEL_OF
+
+MODELS = tuple(MODEL_OF.values())
+
+
+def test_the_build_makes_exactly_the_fmus_the_wiring_connects(fmu_dir):
+    assert set(build_fmus.WRAPPERS) == set(MODELS)
+    assert sorted(p.stem for p in fmu_dir.glob("*.fmu")) == sorted(MODELS)
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -52,7 +60,7 @@ def test_parameters_carry_table_values_units_and_descriptions(fmu_dir):
 
 
 def test_each_build_bundles_its_core_under_a_build_unique_name(fmu_dir):
-    """SPEC H4: all pythonfmu FMUs share one interpreter; a hashed package name keeps FMUs
+    """interpretation H4: all pythonfmu FMUs share one interpreter; a hashed package name keeps FMUs
     from different builds from importing each other's physics."""
     names = set()
     for model in MODELS:

@@ -124,7 +124,7 @@ def test_diverging_run_is_uncontrollable_and_keeps_its_results(capsys, tmp_path,
     rows = (out / "results.csv").read_text().splitlines()
     assert len(rows) > 500                                    # every sample up to the divergence
     assert float(rows[-1].split(",")[0]) == pytest.approx(summary["t_end"], abs=0.011)
-    assert "J_P" not in summary["metrics"]                    # SPEC D9: no cost for such a run
+    assert "J_P" not in summary["metrics"]                    # interpretation D9: no cost for such a run
 
 
 def test_every_instance_is_freed_on_every_path(capsys, tmp_path, fmu_dir):

@@ -85,8 +85,9 @@ def test_double_lane_change_at_80_kmh_stays_realistic(run_scenario):
     m = summary["metrics"]
     assert summary["status"] == "ok"
     assert m["max_abs_ay_g"] < 1.2                                            # thesis: about 1 g
-    assert m["limiter_clipped_samples"] == 0                                  # SPEC H1
-    assert 0.0 < m["cocontraction_time_factor_e"] < 1.0                        # thesis Table 5: 0.396
+    assert m["limiter_clipped_samples"] == 0                                  # interpretation H1
+    # the fraction of samples in which |T_hand| increases: measured 0.537 (thesis Table 5: 0.396)
+    assert m["cocontraction_time_factor_e"] == pytest.approx(0.537, abs=0.01)
 
 
 def test_double_lane_change_at_20_kmh(run_scenario):
@@ -98,7 +99,7 @@ def test_double_lane_change_at_20_kmh(run_scenario):
 
 def test_high_preview_gains_lose_the_car_with_the_visual_lag_on_the_output(run_scenario):
     """Thesis Fig. 20 red: P_y = P_psi = 20 tracks best at 2.5 g. With the 0.16 s lag on the
-    preview output (SPEC D5) the loop has no phase margin left and the driver loses the car:
+    preview output (interpretation D5) the loop has no phase margin left and the driver loses the car:
     an expected disagreement, explained in docs/results.md."""
     summary, _, _ = run_scenario("dlc_80_high_gain")
     assert summary["status"] == "uncontrollable"
@@ -122,7 +123,7 @@ SMITH = ('driver.visual_delay="smith"',)
 
 
 def test_smith_predictor_lane_change_is_unclipped_and_tracks_as_well(run_scenario):
-    """SPEC D5's perception-delay variant: the pose is perceived 0.16 s late and the driver's
+    """interpretation D5's perception-delay variant: the pose is perceived 0.16 s late and the driver's
     vehicle model fills in the gap; the command itself passes only the 28 ms felt lag."""
     summary, _, _ = run_scenario("dlc_80", sets=SMITH)
     m = summary["metrics"]

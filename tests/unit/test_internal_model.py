@@ -1,4 +1,4 @@
-"""The inverse internal model (5.1.2, SPEC D8): exact inverse made proper by the Butterworth."""
+"""The inverse internal model (5.1.2, interpretation D8): exact inverse made proper by the Butterworth."""
 import numpy as np
 import pytest
 
@@ -23,7 +23,7 @@ def test_inverse_model_times_forward_model_equals_the_butterworth(K_assist):
     G_resp = G.frequency_response(w)[0, 0]            # brain command -> sw angle
     inv_resp = inv.frequency_response(w)[0, 0]        # desired angle -> brain command
     bw = butterworth(1j * w, 100.0)
-    # |G| spans 1e1 .. 1e-13 and |inverse| 1e-1 .. 1e9 over this range (SPEC H1); the two
+    # |G| spans 1e1 .. 1e-13 and |inverse| 1e-1 .. 1e9 over this range (interpretation H1); the two
     # responses are solved separately, so their product carries up to ~1e-5 of round-off.
     # A modelling error (a missing term, a wrong sign) shows up as O(1e-2 .. 1).
     assert np.max(np.abs(inv_resp * G_resp / bw - 1.0)) < 3e-5
@@ -79,7 +79,7 @@ def test_vehicle_only_inverse_times_steering_vehicle_equals_the_butterworth():
 
 
 def test_reduced_models_keep_the_static_gain_and_positive_damping():
-    """SPEC D8/H2: 2nd order K + B s + J s^2 with K = the full inverse's static gain and B > 0
+    """interpretations D8/H2: 2nd order K + B s + J s^2 with K = the full inverse's static gain and B > 0
     (the full inverse has negative effective damping at low frequency)."""
     from nms_models.internal_model import fit_second_order, make_internal_model
     G = arm_steering_vehicle(**ARM, **PLANT)

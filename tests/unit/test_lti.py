@@ -41,15 +41,21 @@ def test_delay_line_holds_the_initial_value_before_its_history():
     assert line.now() == 0.0
 
 
-def test_smooth_transition_is_c3():
-    """The 7th-order polynomial step: first to third derivatives vanish at both ends."""
-    from numpy.polynomial import Polynomial
-    p = Polynomial([0, 0, 0, 0, 35, -84, 70, -20])
-    for s in np.linspace(0, 1, 11):
-        assert smooth_transition(s) == pytest.approx(p(s), abs=1e-14)
+def test_smooth_transition_is_a_c3_step():
+    """0 before, 1 after, monotonic, point-symmetric about (1/2, 1/2), and its first three
+    derivatives vanish at both ends (finite differences of the function itself)."""
+    s = np.linspace(0.0, 1.0, 201)
+    y = np.array([smooth_transition(x) for x in s])
     assert smooth_transition(-0.3) == 0.0 and smooth_transition(1.3) == 1.0
-    assert p(0) == 0 and p(1) == pytest.approx(1.0)
-    for order in (1, 2, 3):
-        assert p.deriv(order)(0.0) == 0.0
-        assert p.deriv(order)(1.0) == pytest.approx(0.0, abs=1e-9)
-    assert p.deriv(4)(0.0) != 0.0
+    assert np.all(np.diff(y) > 0)
+    assert y == pytest.approx(1.0 - y[::-1], abs=1e-14)
+    d = 1e-3
+    for end, side in ((0.0, 1.0), (1.0, -1.0)):
+        f = [smooth_transition(end + side * k * d) for k in range(5)]
+        # one-sided differences of orders 1..3 scale as d^(4-n) for a C3 start: all small
+        d1, d2, d3 = (f[1] - f[0]) / d, (f[2] - 2 * f[1] + f[0]) / d**2, (f[3] - 3 * f[2] + 3 * f[1] - f[0]) / d**3
+        assert abs(d1) < 1e-6 and abs(d2) < 1e-3 and abs(d3) < 5.0   # a C2 quintic step: d3 = 60
+    # and the 4th derivative does not vanish: 24 * 35 at s = 0
+    f = [smooth_transition(k * d) for k in range(5)]
+    d4 = (f[4] - 4 * f[3] + 6 * f[2] - 4 * f[1] + f[0]) / d**4
+    assert d4 == pytest.approx(24 * 35, rel=0.05)

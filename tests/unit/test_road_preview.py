@@ -1,4 +1,4 @@
-"""Road geometry (SPEC D10) and the single-point preview controller (chapter 3)."""
+"""Road geometry (interpretation D10) and the single-point preview controller (chapter 3)."""
 import math
 
 import numpy as np

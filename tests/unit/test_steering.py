@@ -1,4 +1,4 @@
-"""Steering system (eq. 16-20 as SPEC D2) and the free steering + vehicle system (SPEC H2)."""
+"""Steering system (eq. 16-20 as interpretation D2) and the free steering + vehicle system (interpretation H2)."""
 import numpy as np
 import pytest
 
@@ -18,7 +18,7 @@ def steering_with_vehicle(K_assist=0.0):
 
 
 def test_static_steering_stiffness_at_80_kmh_is_about_093_Nm_per_rad():
-    """SPEC D2: about 0.93 Nm/rad at the wheel with Table 2 values."""
+    """interpretation D2: about 0.93 Nm/rad at the wheel with Table 2 values."""
     A, B = steering_with_vehicle()
     x_ss = np.linalg.solve(A, -B * 1.0)          # 1 Nm held on the wheel
     stiffness = 1.0 / x_ss[0]
@@ -42,14 +42,14 @@ def test_assist_gain_divides_the_static_torque():
 
 
 def test_rack_mode_is_about_31_Hz():
-    """SPEC H3: the rack mode sets the stiff coupling."""
+    """interpretation H3: the rack mode sets the stiff coupling."""
     A, _ = steering_with_vehicle()
     f = np.abs(np.linalg.eigvals(A).imag).max() / (2 * np.pi)
     assert 28.0 < f < 34.0
 
 
 def test_arm_inertia_alone_makes_the_free_system_unstable():
-    """SPEC H2: arm inertia + contact + steering + vehicle (no intrinsic, no reflexes) grows."""
+    """interpretation H2: arm inertia + contact + steering + vehicle (no intrinsic, no reflexes) grows."""
     G = arm_steering_vehicle(**ARM, **STEER, **VEH)
     assert np.linalg.eigvals(G.A).real.max() > 0.1
 

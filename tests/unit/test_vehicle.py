@@ -1,4 +1,4 @@
-"""Bicycle vehicle (eq. 1-14, SPEC D1) and tyres (eq. 21) against closed-form results."""
+"""Bicycle vehicle (eq. 1-14, interpretation D1) and tyres (eq. 21) against closed-form results."""
 import math
 
 import numpy as np

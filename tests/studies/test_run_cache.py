@@ -1,0 +1,81 @@
+"""The run cache: its key covers every input that can change a result (scenario text, road
+files, overrides, step, FMU build, the code that sets up, runs and measures), entries survive
+damage, and a Batch serves a repeated run from the cache without computing it again."""
+import shutil
+from pathlib import Path
+
+import pytest
+
+from cosim.studies import runs
+from cosim.studies.runs import Batch, RunCache, RunSpec
+
+ROAD = "x,y\n0,0\n50,0\n100,0.5\n150,1.0\n300,1.0\n"
+SCENARIO = """[scenario]
+name = "csv_road"
+description = "a user road"
+thesis = "test"
+duration = 0.3
+road = "road.csv"
+
+[driver]
+u_cc = 0.0
+"""
+
+
+@pytest.fixture
+def user_scenario(tmp_path):
+    (tmp_path / "road.csv").write_text(ROAD)
+    path = tmp_path / "csv_road.toml"
+    path.write_text(SCENARIO)
+    return path
+
+
+def test_the_key_changes_with_every_input_that_changes_a_result(user_scenario):
+    spec = RunSpec(str(user_scenario))
+    key = spec.key("build-1")
+    assert spec.key("build-1") == key                                           # deterministic
+    assert spec.key("build-2") != key                                           # FMU build
+    assert RunSpec(str(user_scenario), ("driver.u_cc=0.5",)).key("build-1") != key      # override
+    assert RunSpec(str(user_scenario), (), 0.0005).key("build-1") != key              # step
+    user_scenario.write_text(SCENARIO.replace("duration = 0.3", "duration = 0.4"))
+    assert spec.key("build-1") != key                                           # scenario text
+    user_scenario.write_text(SCENARIO)
+    (user_scenario.parent / "road.csv").write_text(ROAD.replace("150,1.0", "150,1.2"))
+    assert spec.key("build-1") != key                                           # road file content
+
+
+def test_changing_the_cost_code_invalidates_the_cached_runs(user_scenario, tmp_path, monkeypatch):
+    spec = RunSpec(str(user_scenario))
+    key = spec.key("build")
+    package = tmp_path / "cosim"
+    shutil.copytree(runs.PACKAGE, package, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(runs, "PACKAGE", package)
+    runs.code_id.cache_clear()
+    try:
+        assert spec.key("build") == key                     # the same code: the same key
+        metrics = package / "nms" / "metrics.py"
+        metrics.write_text(metrics.read_text().replace("np.mean(y_err ** 2)", "np.mean(np.abs(y_err))"))
+        runs.code_id.cache_clear()
+        assert spec.key("build") != key                     # a changed cost definition
+    finally:
+        runs.code_id.cache_clear()
+
+
+def test_a_damaged_entry_is_a_miss_and_entries_are_replaced_whole(tmp_path):
+    cache = RunCache(tmp_path)
+    assert cache.get("k") is None
+    cache.put("k", {"status": "ok", "metrics": {"J_P": 1.5}})
+    assert cache.get("k") == {"status": "ok", "metrics": {"J_P": 1.5}}
+    (tmp_path / "k.json").write_text('{"status": "o')                          # truncated by a kill
+    assert cache.get("k") is None
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_a_batch_computes_a_run_once_and_then_serves_it_from_the_cache(user_scenario, fmu_dir, tmp_path):
+    spec = RunSpec(str(user_scenario))
+    with Batch(fmu_dir, tmp_path / "cache", workers=1, progress=False) as batch:
+        first, again = batch.run([spec, spec])
+        assert batch.computed == 1 and first == again and first["status"] == "ok"
+    with Batch(fmu_dir, tmp_path / "cache", workers=1, progress=False) as batch:
+        assert batch.run([spec]) == [first]
+        assert (batch.computed, batch.cached) == (0, 1)
