@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from cosim import cli
+from cosim.master import read_results
 from cosim.nms import run as runner, scenario
 from cosim.nms.vehicle_swap import load_vehicle_swap
 from cosim.nms.wiring import VEHICLE_INPUTS, VEHICLE_OUTPUTS
@@ -66,11 +67,6 @@ def c_vehicle(tmp_path_factory):
     return out, fmu, toml
 
 
-def _read(csv: Path) -> dict:
-    data = np.genfromtxt(csv, delimiter=",", names=True, deletechars="")
-    return {n: data[n] for n in data.dtype.names}
-
-
 def test_mapping_file_is_complete_and_exact(c_vehicle):
     _, _, toml = c_vehicle
     swap = load_vehicle_swap(str(toml))
@@ -87,7 +83,7 @@ def test_dlc_completes_with_a_c_vehicle_fmu(c_vehicle, fmu_dir, tmp_path_factory
                          plots=False)
     assert summary["status"] == "ok", summary.get("message")
     assert summary["metrics"]["limiter_clipped_samples"] == 0
-    c = _read(out_c / "results.csv")
+    c = read_results(out_c / "results.csv")
     for col in CANONICAL_COLUMNS:
         assert col in c, f"{col} missing from results.csv: {sorted(c)}"
     assert not any(name.startswith("vehicle.") and name not in CANONICAL_COLUMNS for name in c), \
@@ -100,7 +96,7 @@ def test_dlc_completes_with_a_c_vehicle_fmu(c_vehicle, fmu_dir, tmp_path_factory
     out_ours = tmp_path_factory.mktemp("dlc_80_ours")
     ours_summary = runner.run(scenario.load("dlc_80"), out_ours, fmu_dir=fmu_dir, plots=False)
     assert ours_summary["status"] == "ok", ours_summary.get("message")
-    ours = _read(out_ours / "results.csv")
+    ours = read_results(out_ours / "results.csv")
     np.testing.assert_array_equal(c["time"], ours["time"])
     dy = float(np.max(np.abs(c["vehicle.Y"] - ours["vehicle.Y"])))
     # Same linear bicycle physics and parameters; CBicycle holds its inputs over a macro step,
