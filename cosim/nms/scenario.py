@@ -255,17 +255,23 @@ def set_numerics(sc: Scenario, step: float | None = None, output_interval: float
         set_scenario_key(sc, "step", step, "--step", "step", Path.cwd())
     if output_interval is not None:
         set_scenario_key(sc, "output_interval", output_interval, "--output-interval", "output_interval", Path.cwd())
-    check_numerics(sc, "--step" if step is not None else str(sc.file), "scenario")
+    if step is not None or output_interval is not None:
+        check_numerics(sc, "--step" if step is not None else "--output-interval", "")
+    else:
+        check_numerics(sc, str(sc.file), "scenario")
 
 
 def check_numerics(sc: Scenario, where: str, prefix: str):
+    """The step within the stable limit, the output interval no shorter than the step; fields
+    named prefix.step and prefix.output_interval (or bare with no prefix)."""
     n = sc.numerics
+    field = (lambda name: f"{prefix}.{name}") if prefix else (lambda name: name)
     if n.step > MAX_STABLE_STEP + 1e-12:
-        raise UserError(where, f"{prefix}.step", f"macro step {n.step:g} s exceeds the largest stable step "
+        raise UserError(where, field("step"), f"macro step {n.step:g} s exceeds the largest stable step "
                         f"{MAX_STABLE_STEP:g} s of this system (interpretation H3, docs/numerics.md)",
                         f"use a step <= {MAX_STABLE_STEP:g} s")
     if n.output_interval < n.step - 1e-12:
-        raise UserError(where, f"{prefix}.output_interval", f"{n.output_interval:g} s is shorter "
+        raise UserError(where, field("output_interval"), f"{n.output_interval:g} s is shorter "
                         f"than the macro step {n.step:g} s", "give an output interval >= the step")
 
 

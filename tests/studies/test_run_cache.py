@@ -2,7 +2,6 @@
 files, overrides, step, FMU build, the code that sets up, runs and measures), entries survive
 damage, and a Batch serves a repeated run from the cache without computing it again."""
 import shutil
-from pathlib import Path
 
 import pytest
 

@@ -1,6 +1,5 @@
 """Sweep table layout and colouring, Table 6 beside the thesis, and the claims table, on
 made-up results with known answers."""
-import pytest
 
 from cosim.studies import claims, sweep
 from cosim.studies.report.table6 import compare_table6, thesis_table6

@@ -52,6 +52,26 @@ def test_run_writes_results_summary_and_plots(capsys, tmp_path, fmu_dir):
         assert (out / png).stat().st_size > 1000
 
 
+def test_summary_records_the_values_used_the_overrides_the_numerics_and_the_fmu_build(capsys, tmp_path, fmu_dir):
+    import hashlib
+    out = tmp_path / "out"
+    code, _, _ = run_cli(capsys, "run", "lane_keeping_relaxed", "--out", str(out), "--fmus", str(fmu_dir),
+                         "--no-plots", "--set", "driver.u_cc=0.5", "--set", "steering.K_assist=2")
+    assert code == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["overrides"] == ["driver.u_cc=0.5", "steering.K_assist=2"]
+    p = s["parameters"]
+    assert p["driver"]["u_cc"] == 0.5 and p["steering"]["K_assist"] == 2.0
+    assert p["driver"]["im_K_assist"] == 2.0                     # the adapted driver's copy (D8)
+    assert p["driver"]["K_int_relax"] == 4.9056 and p["vehicle"]["m"] == 1700.0   # Table 1-2 defaults
+    assert p["driver"]["road"] == "straight" and p["vehicle"]["tyre_model"] == "linear"
+    assert s["numerics"]["step"] == 0.001 and s["numerics"]["algorithm"] == "fixed-step Jacobi"
+    assert s["costs"] == {"reference": "lane_keeping_relaxed", "cocontraction_time_factor": 1.0}
+    for inst, model in (("driver", "DriverNMS"), ("steering", "SteeringSystem"), ("vehicle", "VehicleBicycle")):
+        fmu = fmu_dir / f"{model}.fmu"
+        assert s["fmus"][inst] == {"file": str(fmu), "sha256": hashlib.sha256(fmu.read_bytes()).hexdigest()}
+
+
 def test_set_changes_the_run(capsys, tmp_path, fmu_dir):
     drift = []
     for u_cc in ("0.0", "1.0"):
