@@ -1,0 +1,58 @@
+"""`cosim report [--out DIR]`: every figure, table and claim of thesis chapters 5-7 beside ours.
+
+Runs (through the run cache and the parallel executor) the Table 6 sweep, the driver and
+steering-system optimisations and the claims' scenarios; runs the figure scenarios for their
+time series; then draws (figures.py) and renders (render.py) DIR/index.html and DIR/report.md.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ...master import read_results
+from ...nms import run, scenario
+from .. import claims, optimize, sweep
+from ..runs import Batch, RunSpec
+from .figures import FIGURE_RUNS, bode_figures, overlay_figures, tyre_figure
+from .render import render_html, render_markdown
+from .table6 import compare_table6
+
+ROOT = Path(__file__).resolve().parents[3]
+CLAIM_RUNS = ("dlc_80", "dlc_80_pacejka", "dlc_80_front_half", "dlc_80_rear_sixth", "dlc_80_im_second_order",
+              "dlc_80_im_zeroth_order", "lane_keeping_preview_only", "lane_keeping_relaxed", "lane_keeping_cocontracted")
+
+
+def figure_data(out: Path, fmu_dir: Path) -> dict:
+    """scenario name -> (summary, results table) of every figure scenario, run into out/runs."""
+    data = {}
+    for names in FIGURE_RUNS.values():
+        for name in names:
+            if name not in data:
+                d = out / "runs" / name
+                summary = run.run(scenario.load(name), d, fmu_dir=fmu_dir, plots=False)
+                data[name] = (summary, read_results(d / "results.csv"))
+    return data
+
+
+def build(out: Path, fmu_dir: Path, batch: Batch) -> dict:
+    t0 = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    table6 = sweep.load(str(ROOT / "sweeps" / "table6.toml"))
+    rows = sweep.run(table6, batch)
+    sweep.write(table6, rows, out / "table6")
+    optima = {}
+    for name in ("driver", "steering"):
+        spec = optimize.load(str(ROOT / "optimizations" / f"{name}.toml"))
+        optima[name] = optimize.run(spec, batch)
+        optimize.write(spec, optima[name], out / f"optimize_{name}")
+    runs = dict(zip(CLAIM_RUNS, batch.run([RunSpec(n) for n in CLAIM_RUNS])))
+    verdicts = claims.evaluate({"table6": rows, "optima": optima, "runs": runs})
+    bode = [tyre_figure(out)] + bode_figures(out)
+    figures = overlay_figures(figure_data(out, fmu_dir), out)
+    cells, counts = compare_table6(table6, rows)
+    wall = time.perf_counter() - t0
+    report = {"verdicts": verdicts, "counts": counts, "cells": cells, "optima": optima, "bode": bode,
+              "figures": figures, "wall": wall, "computed": batch.computed, "cached": batch.cached}
+    (out / "report.md").write_text(render_markdown(report))
+    (out / "index.html").write_text(render_html(report, out))
+    return report
