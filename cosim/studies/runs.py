@@ -3,7 +3,7 @@
 A run is a RunSpec (scenario + --set overrides + step). Its cache key covers every input that
 can change its result: the scenario file's text, the content of a road CSV it uses, the
 overrides, the step, the FMU build (the bytes of the three FMUs) and the source of the code
-that sets up, runs and measures it (cosim/master, cosim/nms). A rerun or a sweep that was
+that sets up, runs and measures it (cosim/master, cosim/nms, nms_models). A rerun or a sweep that was
 killed resumes without recomputing anything it finished; a changed cost definition or road
 file is computed anew. Each entry is written atomically (temporary file + rename): a kill
 never leaves half an entry. Simulations are deterministic, so the executor changes no number.
@@ -27,14 +27,16 @@ from ..nms import metrics, run, scenario, wiring
 
 PACKAGE = Path(__file__).resolve().parent.parent
 DEFAULT_CACHE = PACKAGE.parent / ".cache" / "runs"
+CODE = (PACKAGE / "master", PACKAGE / "nms", PACKAGE.parent / "nms_models")   # what code_id hashes
 
 
 @functools.lru_cache(maxsize=1)
 def code_id() -> str:
-    """Hash of the code below the studies: master and NMS set-up (metrics, wiring, run)."""
+    """Hash of the code below the studies: master, NMS set-up (metrics, wiring, run) and the
+    physics cores the set-up calls directly (roads, input shapes), rebuilt FMUs or not."""
     h = hashlib.sha256()
-    for folder in ("master", "nms"):
-        for path in sorted((PACKAGE / folder).glob("*.py")):
+    for folder in CODE:
+        for path in sorted(folder.glob("*.py")):
             h.update(path.name.encode())
             h.update(path.read_bytes())
     return h.hexdigest()[:16]

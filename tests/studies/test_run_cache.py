@@ -43,19 +43,27 @@ def test_the_key_changes_with_every_input_that_changes_a_result(user_scenario):
     assert spec.key("build-1") != key                                           # road file content
 
 
-def test_changing_the_cost_code_invalidates_the_cached_runs(user_scenario, tmp_path, monkeypatch):
+@pytest.mark.parametrize("module, old, new", [
+    ("nms/metrics.py", "np.mean(y_err ** 2)", "np.mean(np.abs(y_err))"),       # a cost definition
+    ("nms_models/road.py", "SPACING = ", "SPACING = 0.5 * "),                     # the road lookup
+])
+def test_changing_the_cost_or_road_code_invalidates_the_cached_runs(user_scenario, tmp_path, monkeypatch,
+                                                                     module, old, new):
     spec = RunSpec(str(user_scenario))
     key = spec.key("build")
-    package = tmp_path / "cosim"
-    shutil.copytree(runs.PACKAGE, package, ignore=shutil.ignore_patterns("__pycache__"))
-    monkeypatch.setattr(runs, "PACKAGE", package)
+    copies = []
+    for folder in runs.CODE:
+        copies.append(tmp_path / folder.parent.name / folder.name)
+        shutil.copytree(folder, copies[-1], ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(runs, "CODE", tuple(copies))
     runs.code_id.cache_clear()
     try:
         assert spec.key("build") == key                     # the same code: the same key
-        metrics = package / "nms" / "metrics.py"
-        metrics.write_text(metrics.read_text().replace("np.mean(y_err ** 2)", "np.mean(np.abs(y_err))"))
+        path = next(c for c in copies if str(c).endswith(module.split("/")[0])) / module.split("/")[1]
+        assert old in path.read_text()
+        path.write_text(path.read_text().replace(old, new, 1))
         runs.code_id.cache_clear()
-        assert spec.key("build") != key                     # a changed cost definition
+        assert spec.key("build") != key
     finally:
         runs.code_id.cache_clear()
 
