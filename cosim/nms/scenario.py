@@ -276,6 +276,9 @@ def check_numerics(sc: Scenario, where: str, prefix: str):
 
 
 def list_scenarios():
+    if not SCENARIO_DIR.is_dir():
+        raise UserError("cosim list", "scenarios", f"no scenario folder at {SCENARIO_DIR}",
+                        "use an editable install of a clone (pip install -e .); a wheel does not carry scenarios/ yet")
     out = []
     for path in sorted(SCENARIO_DIR.glob("*.toml")):
         head = tomllib.loads(path.read_text()).get("scenario", {})

@@ -82,6 +82,14 @@ def test_set_changes_the_run(capsys, tmp_path, fmu_dir):
     assert drift[1] < drift[0] / 3
 
 
+def test_list_without_a_scenario_folder_refuses_instead_of_printing_nothing(capsys, tmp_path, monkeypatch):
+    from cosim.nms import scenario
+    monkeypatch.setattr(scenario, "SCENARIO_DIR", tmp_path / "nowhere")
+    code, out, err = run_cli(capsys, "list")
+    assert code == 2 and out == ""
+    assert_one_line_error(code, err, "no scenario folder", "pip install -e")
+
+
 def test_list_names_every_scenario(capsys):
     code, out, _ = run_cli(capsys, "list")
     assert code == 0
