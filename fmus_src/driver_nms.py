@@ -3,6 +3,8 @@ from fmu_base import ThinSlave
 
 from nms_models import parameters as P
 from nms_models.driver import CHOICES, INTERNAL_COPY, OUTPUTS, SWITCHES, DriverStepper, driver_from_parameters
+from nms_models.lti import MAX_STEP
+from nms_models.road import NAMED_ROADS
 
 INPUTS = {
     "sw_angle": "steering-wheel angle [rad]",
@@ -28,8 +30,8 @@ class DriverNMS(ThinSlave):
         self.add_parameters(P.DRIVER)
         self.add_parameters(P.PREVIEW)
         self.add_parameters(INTERNAL_COPY)
-        for name, (start, _, description) in CHOICES.items():
-            self.add_choice(name, start, description)
+        for name, (start, allowed, description) in CHOICES.items():
+            self.add_choice(name, start, description, allowed or NAMED_ROADS)
         for name, (start, description) in SWITCHES.items():
             self.add_switch(name, start, description)
         self.add_inputs(INPUTS)
@@ -37,19 +39,22 @@ class DriverNMS(ThinSlave):
         self.stepper = None
 
     def exit_initialization_mode(self):
-        names = (*P.DRIVER, *P.PREVIEW, *INTERNAL_COPY, *CHOICES, *SWITCHES)
+        values = {name: getattr(self, name) for name in (*P.DRIVER, *P.PREVIEW, *INTERNAL_COPY, *SWITCHES)}
+        values.update({name: self.choice(name) for name in CHOICES})
         try:
-            self.driver = driver_from_parameters({name: getattr(self, name) for name in names})
+            self.driver = driver_from_parameters(values)
         except (ValueError, OSError) as err:
             self.fail(f"DriverNMS: {err}")
         self.stepper = None
 
     def do_step(self, current_time, step_size):
-        if self.stepper is None or abs(self.stepper.h - step_size) > 1e-12:
-            if self.stepper is not None:
-                self.fail("DriverNMS: the macro step must stay fixed")
+        if not self.check_step(step_size, MAX_STEP):
+            return False
+        if self.stepper is None:
             self.stepper = DriverStepper(self.driver, step_size)
+        elif step_size != self.stepper.h:
+            self.stepper.retime(step_size)
         out = self.stepper.step(current_time, self.sw_angle, self.sw_rate, self.veh_X, self.veh_Y,
                                 self.veh_psi, self.veh_vy, self.veh_yaw_rate, self.sw_angle_command)
         self.__dict__.update(out)
-        return True
+        return self.check_outputs(current_time + step_size)

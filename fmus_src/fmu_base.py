@@ -3,16 +3,39 @@
 Declares parameters from a parameter table (name, start value, description; units are
 added to the model description by the build step), inputs and outputs, and stores
 their values as plain attributes, which is how pythonfmu reads and writes them.
+
+Beyond pythonfmu's defaults (docs/importing.md):
+- every String choice has an Enumeration twin ``<name>_enum`` for importers that cannot set
+  Strings (declared Integer here; build_fmus.py turns it into an Enumeration with its items);
+- the FMU state is complete: every attribute of the instance (steppers, delay lines, input
+  histories, the current time), deep-copied on get and set, pickled for serialisation;
+- ``check_step`` refuses a communication step the models are not validated for and
+  ``check_outputs`` an output that is not finite, both as a logged error, never status OK.
 """
 from __future__ import annotations
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
+import copy
+import math
+import pickle
+
+from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
+
+ENUM_SUFFIX = "_enum"
+OUTPUT_BOUND = 1e9          # |output| beyond this is a diverged run, not a result
+_NOT_STATE = frozenset({"vars", "log_queue", "_names_by_vr", "enumerations"})
 
 
 class ThinSlave(Fmi2Slave):
     author = "nms-cosim"
     license = "MIT"
+    # What FMPy's CLI and other importers run when the user gives no experiment
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.enumerations = {}          # <name>_enum -> (name, String default, items)
+        self.output_names = ()
 
     def add_parameters(self, table: dict):
         for name, par in table.items():
@@ -21,10 +44,33 @@ class ThinSlave(Fmi2Slave):
                                         variability=Fmi2Variability.fixed,
                                         description=f"{par.description} [{par.unit}] ({par.source})"))
 
-    def add_choice(self, name: str, start: str, description: str):
+    def add_choice(self, name: str, start: str, description: str, items: tuple):
+        """A String choice and its Enumeration twin <name>_enum: 0 leaves the choice to the
+        String, i > 0 selects items[i - 1]."""
         setattr(self, name, start)
         self.register_variable(String(name, causality=Fmi2Causality.parameter,
                                       variability=Fmi2Variability.fixed, description=description))
+        enum = name + ENUM_SUFFIX
+        setattr(self, enum, 0)
+        codes = ", ".join(f"{i} = {item}" for i, item in enumerate(items, 1))
+        self.register_variable(Integer(enum, causality=Fmi2Causality.parameter,
+                                       variability=Fmi2Variability.fixed,
+                                       description=f"{name} for importers without Strings: 0 = as {name} says, {codes}"))
+        self.enumerations[enum] = (name, start, tuple(items))
+
+    def choice(self, name: str) -> str:
+        """The value of a choice: its Enumeration twin when set (non-zero), else the String."""
+        enum = name + ENUM_SUFFIX
+        _, start, items = self.enumerations[enum]
+        code, text = getattr(self, enum), getattr(self, name)
+        if code == 0:
+            return text
+        if not 1 <= code <= len(items):
+            self.fail(f"{self.modelName}: {enum} = {code} is not one of 0..{len(items)}")
+        value = items[code - 1]
+        if text not in (start, value):
+            self.fail(f"{self.modelName}: {name} = {text!r} and {enum} = {code} ({value!r}) disagree; set only one")
+        return value
 
     def add_switch(self, name: str, start: bool, description: str):
         setattr(self, name, start)
@@ -39,6 +85,7 @@ class ThinSlave(Fmi2Slave):
                                         description=description))
 
     def add_outputs(self, ports: dict):
+        self.output_names += tuple(ports)
         for name, description in ports.items():
             setattr(self, name, 0.0)
             self.register_variable(Real(name, causality=Fmi2Causality.output,
@@ -62,6 +109,45 @@ class ThinSlave(Fmi2Slave):
             names = self._names_by_vr = {vr: v.local_name for vr, v in self.vars.items()}
         return names
 
+    # FMU state: the whole instance, so that a restored or deserialised FMU continues exactly
+    def _get_fmu_state(self):
+        attrs = {k: v for k, v in self.__dict__.items() if k not in _NOT_STATE}
+        return {"model": _model_key(self), "attrs": copy.deepcopy(attrs)}
+
+    def _set_fmu_state(self, state):
+        if not isinstance(state, dict) or state.get("model") != _model_key(self):
+            got = state.get("model") if isinstance(state, dict) else type(state).__name__
+            self.fail(f"{self.modelName}: the FMU state comes from {got}, not from this FMU ({_model_key(self)})")
+        self.__dict__.update(copy.deepcopy(state["attrs"]))
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes):
+        return pickle.loads(data)
+
+    def check_step(self, step_size: float, limit: float) -> bool:
+        """False (a logged error) for a communication step outside (0, limit]."""
+        if 0.0 < step_size <= limit:
+            return True
+        self.log(f"{self.modelName}: communication step {step_size!r} s is outside (0, {limit}] s, "
+                 f"the range this FMU is validated for; use a step of at most {limit} s",
+                 status=Fmi2Status.error)
+        return False
+
+    def check_outputs(self, time: float) -> bool:
+        """False (a logged error) when an output is not finite or beyond OUTPUT_BOUND."""
+        d = self.__dict__
+        for name in self.output_names:
+            value = d[name]
+            if not (math.isfinite(value) and abs(value) <= OUTPUT_BOUND):
+                self.log(f"{self.modelName}: output {name} = {value!r} at t = {time!r} s: the run has diverged "
+                         f"(check the parameters and the communication step)", status=Fmi2Status.error)
+                return False
+        return True
+
     def values_of(self, table: dict) -> dict:
         return {name: getattr(self, name) for name in table}
 
@@ -69,3 +155,9 @@ class ThinSlave(Fmi2Slave):
         """Report a configuration error to the importer's logger, then raise (fmi2Error)."""
         self.log(message, status=Fmi2Status.error)
         raise ValueError(message)
+
+
+def _model_key(slave) -> str:
+    """The FMU's class with its build-hashed module name: states do not cross builds."""
+    cls = type(slave)
+    return f"{cls.__module__}.{cls.__qualname__}"

@@ -3,6 +3,7 @@ import numpy as np
 from fmu_base import ThinSlave
 
 from nms_models import parameters as P
+from nms_models.lti import MAX_STEP
 from nms_models.steering import OUTPUTS as CORE_OUTPUTS, SteeringStepper, steering_from_parameters
 
 INPUTS = {
@@ -42,9 +43,13 @@ class SteeringSystem(ThinSlave):
         self.stepper = None
 
     def do_step(self, current_time, step_size):
+        if not self.check_step(step_size, MAX_STEP):
+            return False
         if self.stepper is None:
             self.stepper = SteeringStepper(self.system, step_size)
+        elif step_size != self.stepper.h:
+            self.stepper.retime(step_size)
         y = self.stepper.step(np.array((self.T_hand, self.Fy_front, self.F_rack_dist)))
         for name, value in zip(CORE_OUTPUTS, y.tolist()):
             setattr(self, name, value)
-        return True
+        return self.check_outputs(current_time + step_size)

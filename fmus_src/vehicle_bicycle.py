@@ -2,7 +2,8 @@
 from fmu_base import ThinSlave
 
 from nms_models import parameters as P
-from nms_models.vehicle import BicycleVehicle, VehicleStepper
+from nms_models.lti import MAX_STEP
+from nms_models.vehicle import TYRE_MODELS, BicycleVehicle, VehicleStepper
 
 INPUTS = {
     "delta_front": "front road-wheel angle [rad]",
@@ -28,7 +29,7 @@ class VehicleBicycle(ThinSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.add_parameters(P.VEHICLE)
-        self.add_choice("tyre_model", "linear", "tyre model: linear | pacejka")
+        self.add_choice("tyre_model", "linear", "tyre model: " + " | ".join(TYRE_MODELS), TYRE_MODELS)
         self.add_inputs(INPUTS)
         self.add_outputs(OUTPUTS)
         self.stepper = None
@@ -39,15 +40,19 @@ class VehicleBicycle(ThinSlave):
             if params[name] <= 0:
                 self.fail(f"VehicleBicycle: {name} must be > 0, got {params[name]}")
         try:
-            self.model = BicycleVehicle.from_parameters({**params, "tyre_model": self.tyre_model})
+            self.model = BicycleVehicle.from_parameters({**params, "tyre_model": self.choice("tyre_model")})
         except ValueError as err:
             self.fail(f"VehicleBicycle: {err}")
         self.stepper = None
 
     def do_step(self, current_time, step_size):
+        if not self.check_step(step_size, MAX_STEP):
+            return False
         if self.stepper is None:
             self.stepper = VehicleStepper(self.model, step_size)
+        elif step_size != self.stepper.h:
+            self.stepper.retime(step_size)
         st = self.stepper
         self.Fy_front, self.alpha_front, self.ay = st.step(self.delta_front, self.F_dist_front)
         self.vy, self.yaw_rate, self.X, self.Y, self.psi = st.x
-        return True
+        return self.check_outputs(current_time + step_size)

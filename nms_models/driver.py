@@ -40,7 +40,7 @@ CHOICES = {
     "variant": ("nms", VARIANTS, "driver variant: " + " | ".join(VARIANTS)),
     "visual_delay": ("erlang", VISUAL_DELAYS, "visual delay model: " + " | ".join(VISUAL_DELAYS)),
     "desired_source": ("preview", DESIRED_SOURCES, "desired angle from: " + " | ".join(DESIRED_SOURCES)),
-    "road": ("iso3888_1", None, "road: iso3888_1 | straight | path of an x,y CSV"),
+    "road": ("iso3888_1", None, "road: " + " | ".join(road_module.NAMED_ROADS) + " | path of an x,y CSV"),
     "internal_model": ("full", INTERNAL_MODELS, "inverse internal model (interpretation D8): "
                        + " | ".join(INTERNAL_MODELS)),
 }
@@ -259,9 +259,9 @@ class DriverStepper:
 
     def __init__(self, driver: NMSDriver, h: float):
         self.d, self.h = driver, h
+        self.h_last = h                   # spacing of the last two input samples (slopes)
         p = driver.p
-        self.desired = RampHoldDiscretisation(driver.desired_path, h)
-        self.arm = RampHoldDiscretisation(driver.arm, h)
+        self._discretise(h)
         self.Cd, self.Dd = driver.desired_path.C, driver.desired_path.D[:, 0]
         self.Ca, self.Da = driver.arm.C[:4], driver.arm.D[:4]
         self.zd = np.zeros(driver.desired_path.n_states)
@@ -269,7 +269,6 @@ class DriverStepper:
         self.yd = (self.Cd @ self.zd).tolist()             # desired-path outputs at t_k
         self.visual = DelayLine(p["tau_visual"], h) if driver.visual_delay == "transport" else None
         if driver.perception is not None:
-            self.perceive = RampHoldDiscretisation(driver.perception, h)
             self.zp = np.zeros(driver.perception.n_states)
             self.prev_pose = None
         self.spindle = DelayLine(p["tau_spin"], h)
@@ -284,15 +283,33 @@ class DriverStepper:
         self.out = dict.fromkeys(self.OUTPUTS, 0.0)
         self.out["T_cocontraction"] = driver.T_cocontraction
 
+    def _discretise(self, h):
+        d = self.d
+        self.desired = RampHoldDiscretisation(d.desired_path, h)
+        self.arm = RampHoldDiscretisation(d.arm, h)
+        if d.perception is not None:
+            self.perceive = RampHoldDiscretisation(d.perception, h)
+
+    def retime(self, h: float):
+        """Continue with communication step h: the linear blocks are discretised anew, the
+        delayed signals' histories resampled; states and input samples carry over."""
+        self._discretise(h)
+        for name in ("visual", "spindle", "gto", "corr_e", "corr_rate"):
+            line = getattr(self, name)
+            if line is not None:
+                setattr(self, name, line.resampled(h))
+        self.h = h
+
     def step(self, t, sw, sw_rate, X, Y, psi, vy, r, command):
-        d, h = self.d, self.h
+        d, h, h_last = self.d, self.h, self.h_last
+        self.h_last = h
         out = self.out
         # 1. the desired angle source, sampled at t_k
         if d.perception is not None:
             perceived = (d.perception.C @ self.zp).tolist()          # no feedthrough: states at t_k
             pose = (X, Y, psi, vy, r, sw)
             slope = (0.0,) * 6 if self.prev_pose is None else \
-                tuple((a - b) / h for a, b in zip(pose, self.prev_pose))
+                tuple((a - b) / h_last for a, b in zip(pose, self.prev_pose))
             self.prev_pose = pose
             self.zp = self.perceive.step(self.zp, pose, slope)
             p_k = d.desired_sw_angle(X, Y, psi, vy, r, sw, perceived)
@@ -306,7 +323,7 @@ class DriverStepper:
             dp = (self.visual.next() - p0) / h
         else:
             p0 = p_k
-            dp = 0.0 if self.prev_p is None else (p_k - self.prev_p) / h
+            dp = 0.0 if self.prev_p is None else (p_k - self.prev_p) / h_last
         self.prev_p = p_k
         # 2. visual lag + inverse internal model, exact over the step
         yd0 = self.yd
@@ -317,7 +334,7 @@ class DriverStepper:
         if self.prev_sw is None:
             dsw = dsw_rate = 0.0
         else:
-            dsw, dsw_rate = (sw - self.prev_sw[0]) / h, (sw_rate - self.prev_sw[1]) / h
+            dsw, dsw_rate = (sw - self.prev_sw[0]) / h_last, (sw_rate - self.prev_sw[1]) / h_last
         self.prev_sw = (sw, sw_rate)
         sw1, sw_rate1 = sw + dsw * h, sw_rate + dsw_rate * h
         if d.variant == "angle_servo":

@@ -13,6 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
+# Largest macro step the models are validated for: dlc_80 still runs stable and unclipped at it
+# (docs/numerics.md, interpretation H3). The FMUs refuse longer steps; cosim refuses them as input.
+MAX_STEP = 4e-3
+
 
 @dataclass
 class LinearSystem:
@@ -72,16 +76,27 @@ class DelayLine:
     t_{k+1} - delay by linear interpolation between samples, extrapolating from the last
     two samples when the delay is shorter than h. Before the first sample the signal
     holds its initial value (the model starts at rest). Interpolation weights are fixed
-    for a fixed step, so they are computed once.
+    for a fixed step, so they are computed once. The history is long enough for a change of
+    step up to MAX_STEP (``resampled``).
     """
 
     def __init__(self, delay: float, h: float, initial: float = 0.0):
-        self.delay, self.h = delay, h
-        self.size = int(math.ceil(delay / h)) + 3
+        self.delay, self.h, self.initial = delay, h, initial
+        self.size = int(math.ceil((delay + 2 * max(h, MAX_STEP)) / h)) + 2
         self.buf = [initial] * self.size
         self.head = 0
         self._now = self._tap(delay / h)
         self._next = self._tap(delay / h - 1.0)
+
+    def resampled(self, h: float) -> "DelayLine":
+        """The same signal history sampled every h (for a change of the communication step):
+        the newest sample is kept, older ones are interpolated from this line's samples."""
+        new = DelayLine(self.delay, h, self.initial)
+        oldest = self.size - 2
+        for j in range(new.size):
+            back = min(j * h / self.h, oldest)
+            new.buf[-j % new.size] = self._read(self._tap(back))
+        return new
 
     @staticmethod
     def _tap(back: float):

@@ -127,8 +127,11 @@ def from_csv(path):
     return Road(cs_x(sx), cs_y(sx)), []
 
 
+NAMED_ROADS = ("iso3888_1", "straight")
+
+
 def make_road(spec: str, vehicle_width=1.85, x_start=20.0):
-    """'iso3888_1', 'straight' or a CSV path."""
+    """One of NAMED_ROADS or a CSV path."""
     if spec == "iso3888_1":
         return iso3888_1(vehicle_width, x_start)
     if spec == "straight":

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import parameters as P
-from .lti import LinearSystem
+from .lti import LinearSystem, RampHoldDiscretisation
 
 OUTPUTS = ("sw_angle", "sw_rate", "delta_front", "x_rack", "T_column", "T_assist", "F_rack")
 
@@ -60,16 +60,21 @@ class SteeringStepper:
     their last two samples (interpretation H1); outputs at the step's end."""
 
     def __init__(self, system: LinearSystem, h: float):
-        from .lti import RampHoldDiscretisation
-        self.sys, self.h = system, h
-        self.disc = RampHoldDiscretisation(system, h)
+        self.sys = system
+        self.retime(h)
+        self.h_last = h                   # spacing of the last two input samples (slopes)
         self.x = np.zeros(4)
         self.prev_u = None
         self.y = system.C @ self.x
 
+    def retime(self, h: float):
+        """Continue with communication step h (the state and the input samples carry over)."""
+        self.h, self.disc = h, RampHoldDiscretisation(self.sys, h)
+
     def step(self, u):
-        h = self.h
-        du = np.zeros(3) if self.prev_u is None else (u - self.prev_u) / h
+        h, h_last = self.h, self.h_last
+        self.h_last = h
+        du = np.zeros(3) if self.prev_u is None else (u - self.prev_u) / h_last
         self.prev_u = u
         self.x = self.disc.step(self.x, u, du)
         self.y = self.sys.C @ self.x + self.sys.D @ (u + du * h)

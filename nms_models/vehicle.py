@@ -14,6 +14,9 @@ from . import parameters as P
 from .tyres import linear_lateral_force, pacejka_lateral_force
 
 
+TYRE_MODELS = ("linear", "pacejka")
+
+
 class BicycleVehicle:
     @classmethod
     def from_parameters(cls, values: dict) -> "BicycleVehicle":
@@ -22,7 +25,7 @@ class BicycleVehicle:
 
     def __init__(self, vx, m, Iz, a, b, C_f, C_r, tyre_model="linear",
                  pac_B=9.0, pac_C=2.4, pac_D=8500.0, pac_E=1.0, **_ignored):
-        if tyre_model not in ("linear", "pacejka"):
+        if tyre_model not in TYRE_MODELS:
             raise ValueError(f"tyre_model must be 'linear' or 'pacejka', not {tyre_model!r}")
         self.vx, self.m, self.Iz, self.a, self.b = vx, m, Iz, a, b
         self.C_f, self.C_r = C_f, C_r
@@ -119,18 +122,24 @@ class VehicleStepper:
     (interpretation H1), RK4 sub-steps of at most max_substep."""
 
     def __init__(self, model: BicycleVehicle, h: float, max_substep: float = 1e-3):
-        self.model, self.h = model, h
-        self.n_sub = max(1, int(np.ceil(h / max_substep - 1e-9)))
+        self.model, self.max_substep = model, max_substep
+        self.retime(h)
+        self.h_last = h                   # spacing of the last two input samples (slopes)
         self.x = [0.0] * 5
         self.prev = None
         self.y = model.outputs(self.x, 0.0, 0.0)
 
+    def retime(self, h: float):
+        """Continue with communication step h (the state and the input samples carry over)."""
+        self.h, self.n_sub = h, max(1, int(np.ceil(h / self.max_substep - 1e-9)))
+
     def step(self, delta, F_dist):
-        h = self.h
+        h, h_last = self.h, self.h_last
+        self.h_last = h
         if self.prev is None:
             dd = dF = 0.0
         else:
-            dd, dF = (delta - self.prev[0]) / h, (F_dist - self.prev[1]) / h
+            dd, dF = (delta - self.prev[0]) / h_last, (F_dist - self.prev[1]) / h_last
         self.prev = (delta, F_dist)
         self.x = self.model.step_rk4(self.x, delta, dd, F_dist, dF, h, self.n_sub)
         self.y = self.model.outputs(self.x, delta + dd * h, F_dist + dF * h)
