@@ -1,4 +1,4 @@
-"""cosim command line: build | list | run | sweep | optimize | report.
+"""cosim command line: build | list | run | sweep | optimize | report | export | simulate.
 
 The top layer: it reads arguments and calls down into the studies (sweep, optimize, report,
 normalised costs), the NMS set-up (scenarios, one run) and the FMU build. Exit 0 only for
@@ -39,6 +39,19 @@ def main(argv=None) -> int:
     rp = sub.add_parser("report", help="reproduce chapters 5-7 beside the thesis (HTML + Markdown)")
     rp.add_argument("--out", default="report", help="output directory (default report/)")
     _batch_options(rp)
+    ex = sub.add_parser("export", help="write a scenario as an SSP 1.0 archive")
+    ex.add_argument("scenario", help="scenario name (cosim list) or TOML file")
+    ex.add_argument("--ssp", required=True, help="the .ssp file to write")
+    ex.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE")
+    ex.add_argument("--fmus", default=None, help="directory of the built FMUs (default: as for cosim run)")
+    ex.add_argument("--step", type=float, default=None, help="macro step [s] (into the default experiment)")
+    ex.add_argument("--output-interval", type=float, default=None, help="recording interval [s]")
+    sm = sub.add_parser("simulate", help="run an SSP of FMI 2.0 co-simulation FMUs on the master")
+    sm.add_argument("ssp", help="the .ssp file")
+    sm.add_argument("--stop-time", type=float, default=None, help="[s] (default: the SSD's DefaultExperiment)")
+    sm.add_argument("--step", type=float, default=None, help="macro step [s] (default: the SSD's annotation)")
+    sm.add_argument("--output-interval", type=float, default=None, help="recording interval [s]")
+    sm.add_argument("--out", default=None, help="output directory (default results/NAME-OF-THE-SSP)")
     args = parser.parse_args(argv)
     try:
         return _dispatch(args)
@@ -69,6 +82,16 @@ def _dispatch(args) -> int:
         for fmu in build_fmus.build(Path(args.out) if args.out else build_fmus.DEFAULT_OUT):
             print(fmu)
         return 0
+    if args.command == "simulate":
+        from .master import ssp
+        out = Path(args.out) if args.out else Path("results") / Path(args.ssp).stem
+        summary = ssp.simulate(args.ssp, out, args.stop_time, args.step, args.output_interval)
+        print(json.dumps({k: summary[k] for k in ("ssp", "status", "stop_time", "step", "steps", "wall_seconds")}
+                         | {"out": str(out)}, indent=1))
+        if summary["status"] != "ok":
+            print(f"cosim: {summary['status']}: {summary.get('message', '')} (partial results in {out})",
+                  file=sys.stderr)
+        return STATUS_EXIT.get(summary["status"], 4)
     from .nms import scenario as scenarios
     if args.command == "list":
         for name, thesis, description in scenarios.list_scenarios():
@@ -98,6 +121,11 @@ def _dispatch(args) -> int:
     sc = scenarios.load(args.scenario)
     scenarios.apply_overrides(sc, args.set)
     scenarios.set_numerics(sc, step=args.step, output_interval=args.output_interval)
+    if args.command == "export":
+        from .nms.ssp_export import export
+        info = export(sc, Path(args.ssp), Path(args.fmus) if args.fmus else run.DEFAULT_FMU_DIR)
+        print(json.dumps(info, indent=1))
+        return 0
     out = Path(args.out) if args.out else Path("results") / sc.name
     fmu_dir = Path(args.fmus) if args.fmus else run.DEFAULT_FMU_DIR
     summary = run.run(sc, out, fmu_dir=fmu_dir, vehicle_file=args.vehicle, plots=not args.no_plots)

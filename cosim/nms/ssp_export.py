@@ -1,0 +1,77 @@
+"""A scenario as an SSP 1.0 archive (cosim export SCENARIO --ssp FILE).
+
+The system is the one `cosim run` builds (run.build_system: the FMUs, wiring.CONNECTIONS, the
+start values of wiring.start_values with the scenario's parameters and --set), written by the
+generic master.ssp.write_ssp. Every String choice the run sets is bound twice: as the String
+and as its Enumeration twin <name>_enum (by number), for runners that cannot set Strings
+(FMPy's SSP runner). What an SSP 1.0 cannot carry is refused: [[input]] manipulators (no time
+functions in SSP 1.0) and a CSV road (DriverNMS opens the path as given, relative to the
+simulating process' working directory; no SSP runner tells it where it unpacked resources/).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from nms_models.driver import CHOICES
+from nms_models.vehicle import TYRE_MODELS
+
+from ..master import Slave, UserError
+from ..master.ssp import write_ssp
+from . import run as nms_run
+from .scenario import Scenario
+
+ENUM_SUFFIX = "_enum"
+ROADS = ("iso3888_1", "straight")
+# The codes of the FMUs' <name>_enum parameters (0 = as the String says), used when the model
+# description gives no enumeration items to read them from.
+CODES = {**{name: allowed for name, (_, allowed, _) in CHOICES.items() if allowed}, "road": ROADS,
+         "tyre_model": TYRE_MODELS}
+
+
+def enum_codes(slave: Slave, name: str) -> dict:
+    """value -> code of the <name>_enum twin of a String choice: the FMU's enumeration items,
+    else the table above."""
+    v = slave.variables.get(name + ENUM_SUFFIX)
+    if v is None:
+        raise UserError(str(slave.path), f"{slave.name}.{name}{ENUM_SUFFIX}",
+                        f"{slave.path.name} has no Enumeration twin of the String {name}, which FMPy's SSP runner "
+                        "needs (it cannot set Strings)", "rebuild the FMUs: cosim build")
+    items = v.declaredType.items if v.declaredType is not None else []
+    if items:
+        return {item.name: int(item.value) for item in items}
+    return {value: i for i, value in enumerate(CODES.get(name, ()), 1)}
+
+
+def export(sc: Scenario, ssp: Path, fmu_dir: Path = nms_run.DEFAULT_FMU_DIR) -> dict:
+    where = str(sc.file)
+    if sc.experiment.inputs:
+        first = sc.experiment.inputs[0]
+        raise UserError(where, "input[0]", f"a {first['shape']} on {first['target']}: SSP 1.0 has no time "
+                        "functions, so [[input]] manipulators cannot go into an SSP",
+                        "export a scenario without [[input]] (e.g. dlc_80), or run this one with cosim run")
+    system, _ = nms_run.build_system(sc, Path(fmu_dir))
+    road = system.instances["driver"].start_values.get("road")
+    if road is not None and road not in ROADS:
+        raise UserError(where, "scenario.road", f"the CSV road {road} cannot travel in an SSP: DriverNMS opens "
+                        "the path as given (relative to the working directory of the process that simulates), "
+                        "and no SSP runner tells it where it unpacked the archive's resources/",
+                        "export with road = \"iso3888_1\" or \"straight\", or run the CSV road with cosim run")
+    twins = 0
+    for name, inst in system.instances.items():
+        slave = Slave(name, inst.fmu, inst.where)
+        for var, value in list(inst.start_values.items()):
+            v = slave.variables.get(var)
+            if v is None or v.type != "String" or var.endswith(ENUM_SUFFIX):
+                continue                     # unknown names are reported by write_ssp
+            codes = enum_codes(slave, var)
+            if value not in codes:
+                raise UserError(where, f"{name}.{var}", f"{value!r} has no code in {var}{ENUM_SUFFIX}",
+                                f"use one of {', '.join(codes)}")
+            inst.start_values[var + ENUM_SUFFIX] = codes[value]
+            twins += 1
+    h, interval = sc.numerics.step, sc.numerics.output_interval
+    write_ssp(ssp, sc.name, system, sc.experiment.duration, h, interval,
+              description=f"{sc.experiment.description} (thesis {sc.experiment.thesis})")
+    return {"ssp": str(ssp), "scenario": sc.name, "stop_time": sc.experiment.duration, "step": h,
+            "output_interval": interval, "enum_twins": twins,
+            "bindings": sum(len(i.start_values) for i in system.instances.values())}
