@@ -18,7 +18,7 @@ interpretation D8 variants: "full" (arm + steering + vehicle, relative degree 5)
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import matrix_balance
+from .linalg import balance_scaling
 
 from .lti import LinearSystem
 from .nms import arm_system
@@ -75,7 +75,7 @@ def butterworth_denominator(f_cut: float, order: int = 5) -> np.ndarray:
 def _balanced(A, B, C, D) -> LinearSystem:
     """Rescale the states by powers of two (an exact similarity transform): the inverse models'
     rows reach ~1e11; balancing brings the condition number to ~1e3 before discretisation."""
-    scale, _ = matrix_balance(A, permute=False, separate=True)[1]
+    scale = balance_scaling(A)
     return LinearSystem(A * (1.0 / scale)[:, None] * scale[None, :], B / scale[:, None],
                         C * scale[None, :], D)
 

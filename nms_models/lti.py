@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
+from .linalg import expm
 
 # Largest macro step the models are validated for: dlc_80 still runs stable and unclipped at it
 # (docs/numerics.md, interpretation H3). The FMUs refuse longer steps; cosim refuses them as input.

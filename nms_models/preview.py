@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import expm
+from .linalg import expm
 
 
 class PreviewController:
