@@ -21,12 +21,14 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent
-CORE = ROOT / "nms_models"
-SRC = ROOT / "fmus_src"
+from cosim import resources   # where the sources are: a clone or an installed wheel
+
+ROOT = resources.ROOT
+CORE = resources.NMS_MODELS
+SRC = resources.FMUS_SRC
 WRAPPERS = {"DriverNMS": "driver_nms.py", "SteeringSystem": "steering_system.py",
             "VehicleBicycle": "vehicle_bicycle.py"}
-DEFAULT_OUT = ROOT / "build" / "fmus"
+DEFAULT_OUT = resources.default_fmu_dir()   # build/fmus in a clone; see cosim/resources.py
 
 
 def source_hash() -> str:

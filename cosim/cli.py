@@ -10,6 +10,7 @@ import json
 import sys
 from pathlib import Path
 
+from . import resources
 from .master import UserError
 
 STATUS_EXIT = {"ok": 0, "uncontrollable": 3, "failed": 4}
@@ -19,7 +20,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="cosim", description="NMS driver co-simulation")
     sub = parser.add_subparsers(dest="command", required=True)
     b = sub.add_parser("build", help="build the three FMUs")
-    b.add_argument("--out", default=None, help="FMU directory (default build/fmus)")
+    b.add_argument("--out", default=None, help=f"FMU directory (default: {resources.fmu_dir_rule()})")
     sub.add_parser("list", help="list the scenarios")
     r = sub.add_parser("run", help="run one scenario")
     r.add_argument("scenario", help="scenario name (cosim list) or TOML file")
@@ -27,7 +28,7 @@ def main(argv=None) -> int:
     r.add_argument("--step", type=float, default=None, help="macro step [s]")
     r.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE")
     r.add_argument("--vehicle", default=None, help="TOML mapping of your own vehicle FMU")
-    r.add_argument("--fmus", default=None, help="directory of the built FMUs (default build/fmus)")
+    r.add_argument("--fmus", default=None, help=f"directory of the built FMUs (default: {resources.fmu_dir_rule()})")
     r.add_argument("--output-interval", type=float, default=None, help="recording interval [s]")
     r.add_argument("--no-plots", action="store_true")
     for name, help_ in (("sweep", "run a sweep file (e.g. sweeps/table6.toml)"),
@@ -61,10 +62,10 @@ def main(argv=None) -> int:
 
 
 def _batch_options(p):
-    p.add_argument("--fmus", default=None, help="directory of the built FMUs (default build/fmus)")
+    p.add_argument("--fmus", default=None, help=f"directory of the built FMUs (default: {resources.fmu_dir_rule()})")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address (e.g. tcp://host:8786)")
-    p.add_argument("--cache", default=None, help="run cache directory (default .cache/runs)")
+    p.add_argument("--cache", default=None, help=f"run cache directory (default: {resources.cache_dir_rule()})")
     p.add_argument("--no-progress", action="store_true")
 
 
@@ -77,9 +78,9 @@ def _batch(args):
 
 def _dispatch(args) -> int:
     if args.command == "build":
-        sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+        sys.path.insert(0, str(resources.ROOT))      # build_fmus.py beside cosim/ (clone or site-packages)
         import build_fmus
-        for fmu in build_fmus.build(Path(args.out) if args.out else build_fmus.DEFAULT_OUT):
+        for fmu in build_fmus.build(Path(args.out) if args.out else resources.default_fmu_dir()):
             print(fmu)
         return 0
     if args.command == "simulate":

@@ -7,6 +7,7 @@ import hashlib
 import json
 from pathlib import Path
 
+from .. import resources
 from ..master import (CsvRecorder, Execution, FixedStepAlgorithm, Instance, Manipulator, SystemStructure,
                       TimeSeries, UserError)
 from . import metrics, wiring
@@ -14,7 +15,7 @@ from .scenario import Scenario
 from .vehicle_swap import load_vehicle_swap
 from .watch import ControllabilityWatch
 
-DEFAULT_FMU_DIR = Path(__file__).resolve().parent.parent.parent / "build" / "fmus"
+DEFAULT_FMU_DIR = resources.default_fmu_dir()     # where `cosim build` writes (cosim/resources.py)
 
 
 def build_system(sc: Scenario, fmu_dir: Path, vehicle: Instance | None = None):
@@ -46,9 +47,21 @@ def file_digest(path: Path) -> str:
     return _DIGESTS[key]
 
 
+def check_built(fmu_dir: Path, instances=wiring.INSTANCES):
+    """One line naming the folder looked in and the fix when an FMU of ours is not built there."""
+    missing = [wiring.fmu_path(fmu_dir, i).name for i in instances if not wiring.fmu_path(fmu_dir, i).is_file()]
+    if missing:
+        default = Path(fmu_dir).resolve() == DEFAULT_FMU_DIR.resolve()
+        raise UserError(str(fmu_dir), ", ".join(missing),
+                        f"FMU not found in {'the default FMU folder (' + resources.fmu_dir_rule() + ')' if default else 'this folder'}",
+                        "run 'cosim build', which builds into it" if default
+                        else f"run 'cosim build --out {fmu_dir}', or give --fmus the folder of the built FMUs")
+
+
 def prepare(sc: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, vehicle_file=None, observers=()):
     """(Execution, road, cones) ready to run, every port and start value checked."""
     vehicle = load_vehicle_swap(vehicle_file) if vehicle_file else None
+    check_built(Path(fmu_dir), [i for i in wiring.INSTANCES if not (vehicle and i == "vehicle")])
     system, manipulators = build_system(sc, Path(fmu_dir), vehicle)
     road, cones, follows_road = wiring.road_of(system.instances["driver"].start_values)
     watch = ControllabilityWatch(road if follows_road else None)

@@ -24,12 +24,13 @@ import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from .. import resources
 from ..master import UserError
 from .checks import check_type, read_toml, unknown_key
 from .signals import OPTIONAL, SHAPE_FIELDS
 from .wiring import INSTANCES
 
-SCENARIO_DIR = Path(__file__).resolve().parent.parent.parent / "scenarios"
+SCENARIO_DIR = resources.SCENARIOS
 DEFAULT_STEP = 1e-3
 # Largest macro step with which dlc_80 still runs stable and unclipped (measured,
 # docs/numerics.md): the contact + wheel + rack coupling across FMUs (interpretation H3).
@@ -109,11 +110,8 @@ REQUIRED = ("name", "description", "thesis", "duration")
 
 
 def resolve(name_or_path: str) -> Path:
-    """A scenario name from scenarios/ or a path to a TOML file."""
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
-        return p
-    return SCENARIO_DIR / f"{name_or_path}.toml"
+    """A scenario name from scenarios/ (or scenarios/NAME.toml from any folder) or a path to a TOML file."""
+    return resources.find(name_or_path, "scenarios", SCENARIO_DIR)
 
 
 def load(name_or_path: str) -> Scenario:
@@ -278,7 +276,7 @@ def check_numerics(sc: Scenario, where: str, prefix: str):
 def list_scenarios():
     if not SCENARIO_DIR.is_dir():
         raise UserError("cosim list", "scenarios", f"no scenario folder at {SCENARIO_DIR}",
-                        "use an editable install of a clone (pip install -e .); a wheel does not carry scenarios/ yet")
+                        "reinstall nms-cosim: pip install --force-reinstall a wheel, or pip install -e . in a clone")
     out = []
     for path in sorted(SCENARIO_DIR.glob("*.toml")):
         head = tomllib.loads(path.read_text()).get("scenario", {})

@@ -4,14 +4,19 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from .. import resources
 from ..master import UserError
 from ..nms.checks import read_toml
 from ..nms.scenario import resolve
 
+STUDY_FOLDERS = {"sweep": "sweeps", "optimize": "optimizations"}   # head table -> shipped folder
+
 
 def read_study(path: str, head: str, fields: dict) -> tuple[dict, dict]:
     """(head table, {array name: [tables]}) with every key known, present and of its type;
-    every [[environment]] must name an existing scenario."""
+    every [[environment]] must name an existing scenario. `path`: a file, or a shipped study by
+    name (table6) or as sweeps/table6.toml / optimizations/driver.toml from any folder."""
+    path = resources.find(str(path), STUDY_FOLDERS[head])
     where = str(path)
     data = read_toml(Path(path), head)
     for table in data:

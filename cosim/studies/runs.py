@@ -22,12 +22,11 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
-from ..master import UserError
+from .. import resources
 from ..nms import metrics, run, scenario, wiring
 
-PACKAGE = Path(__file__).resolve().parent.parent
-DEFAULT_CACHE = PACKAGE.parent / ".cache" / "runs"
-CODE = (PACKAGE / "master", PACKAGE / "nms", PACKAGE.parent / "nms_models")   # what code_id hashes
+DEFAULT_CACHE = resources.default_cache_dir()      # .cache/runs of a clone (cosim/resources.py)
+CODE = (resources.PACKAGE / "master", resources.PACKAGE / "nms", resources.NMS_MODELS)   # what code_id hashes
 
 
 @functools.lru_cache(maxsize=1)
@@ -66,11 +65,9 @@ class RunSpec:
 def fmu_build_id(fmu_dir: Path) -> str:
     """Hash of the FMU files: a rebuilt FMU invalidates the cache."""
     h = hashlib.sha256()
+    run.check_built(fmu_dir)
     for instance in wiring.INSTANCES:
-        path = wiring.fmu_path(fmu_dir, instance)
-        if not path.is_file():
-            raise UserError(str(fmu_dir), path.name, "FMU not found", "run 'cosim build' first")
-        h.update(run.file_digest(path).encode())
+        h.update(run.file_digest(wiring.fmu_path(fmu_dir, instance)).encode())
     return h.hexdigest()[:16]
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from ... import resources
 from ...master import read_results
 from ...nms import run, scenario
 from .. import claims, optimize, sweep
@@ -17,7 +18,6 @@ from .figures import FIGURE_RUNS, bode_figures, overlay_figures, tyre_figure
 from .render import render_html, render_markdown
 from .table6 import compare_table6
 
-ROOT = Path(__file__).resolve().parents[3]
 CLAIM_RUNS = ("dlc_80", "dlc_80_pacejka", "dlc_80_front_half", "dlc_80_rear_sixth", "dlc_80_im_second_order",
               "dlc_80_im_zeroth_order", "lane_keeping_preview_only", "lane_keeping_relaxed", "lane_keeping_cocontracted")
 
@@ -37,12 +37,12 @@ def figure_data(out: Path, fmu_dir: Path) -> dict:
 def build(out: Path, fmu_dir: Path, batch: Batch) -> dict:
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
-    table6 = sweep.load(str(ROOT / "sweeps" / "table6.toml"))
+    table6 = sweep.load(str(resources.SWEEPS / "table6.toml"))
     rows = sweep.run(table6, batch)
     sweep.write(table6, rows, out / "table6")
     optima = {}
     for name in ("driver", "steering"):
-        spec = optimize.load(str(ROOT / "optimizations" / f"{name}.toml"))
+        spec = optimize.load(str(resources.OPTIMIZATIONS / f"{name}.toml"))
         optima[name] = optimize.run(spec, batch)
         optimize.write(spec, optima[name], out / f"optimize_{name}")
     runs = dict(zip(CLAIM_RUNS, batch.run([RunSpec(n) for n in CLAIM_RUNS])))

@@ -3,13 +3,13 @@ and the comparison per cell and per trend (direction against the reference row).
 from __future__ import annotations
 
 import csv
-from pathlib import Path
 
 import numpy as np
 
+from ... import resources
 from ..sweep import COSTS, Sweep
 
-DATA = Path(__file__).resolve().parent.parent / "data"
+DATA = resources.THESIS_DATA
 
 
 def thesis_table6() -> dict:
