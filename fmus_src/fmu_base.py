@@ -29,8 +29,9 @@ _NOT_STATE = frozenset({"vars", "log_queue", "_names_by_vr", "enumerations"})
 class ThinSlave(Fmi2Slave):
     author = "nms-cosim"
     license = "MIT"
-    # What FMPy's CLI and other importers run when the user gives no experiment
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=10.0, step_size=1e-3)
+    # What importers run when the user gives no experiment. 1 s, because FMPy communicates at its
+    # output interval and doubles that interval until at most 1000 points remain: with 1 s, 1 ms.
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -5,12 +5,12 @@ simulate_until, terminate), Observers (CSV recorder, time series) and Manipulato
 It knows nothing about drivers, roads or costs."""
 from .algorithm import FixedStepAlgorithm
 from .errors import FmuCallFailed, StopRun, UserError
-from .execution import Execution, RunResult
+from .execution import Execution, ExecutionState, RunResult
 from .manipulators import Manipulator
 from .observers import CsvRecorder, Observer, TimeSeries, read_results
 from .slave import Slave
 from .system import Connection, Instance, Port, SystemStructure
 
-__all__ = ["FixedStepAlgorithm", "FmuCallFailed", "StopRun", "UserError", "Execution", "RunResult",
+__all__ = ["FixedStepAlgorithm", "FmuCallFailed", "StopRun", "UserError", "Execution", "ExecutionState", "RunResult",
            "Manipulator", "CsvRecorder", "Observer", "TimeSeries", "read_results", "Slave", "Connection",
            "Instance", "Port", "SystemStructure"]

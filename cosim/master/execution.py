@@ -5,6 +5,8 @@
     result = ex.run(until=7.0)            # initialize, simulate_until, terminate on every path
 
 or step by step: ex.initialize(); ex.step(); ex.simulate_until(2.0); ...; ex.terminate().
+A whole execution can be saved and restored (save_state / restore_state), also into a fresh
+execution of the same system: every FMU's serialised state and the step count.
 Errors become a RunResult: an observer's StopRun keeps its status, an FMU that refuses a call
 gives "failed" with that FMU's own first error message. Bad input raises UserError before any
 FMU is instantiated.
@@ -27,6 +29,14 @@ class RunResult:
     t_end: float
     wall_seconds: float
     steps: int
+
+
+@dataclass(frozen=True)
+class ExecutionState:
+    """A saved execution: the step count and, per instance, its FMU's GUID and serialised state."""
+    k: int
+    time: float
+    fmus: dict              # instance -> (guid, bytes)
 
 
 class Execution:
@@ -129,6 +139,47 @@ class Execution:
         except Exception as err:
             self.result = self._failed(err)
         return self.result
+
+    def save_state(self) -> ExecutionState:
+        """The state of every FMU (serialised, so it outlives the instances) at the current time.
+        Observers are not part of it: what they recorded stays recorded."""
+        self._require_state_support()
+        fmus = {}
+        for name, slave in self.slaves.items():
+            state = slave.fmu.getFMUstate()
+            try:
+                fmus[name] = (slave.md.guid, bytes(slave.fmu.serializeFMUstate(state)))
+            finally:
+                slave.fmu.freeFMUstate(state)
+        return ExecutionState(self.k, self.time, fmus)
+
+    def restore_state(self, state: ExecutionState):
+        """Continue from a saved state (of this or another initialised execution of the same FMUs)."""
+        self._require_state_support()
+        if set(state.fmus) != set(self.slaves):
+            raise UserError("restore_state", "instances", f"the state holds {sorted(state.fmus)}, "
+                            f"this execution {sorted(self.slaves)}", "restore into the system it was saved from")
+        for name, (guid, data) in state.fmus.items():
+            slave = self.slaves[name]
+            if guid != slave.md.guid:
+                raise UserError("restore_state", name, f"the state was saved from another build of "
+                                f"{slave.path.name} (GUID {guid}, this one {slave.md.guid})",
+                                "restore into the same FMU files")
+            fmu_state = slave.fmu.deSerializeFMUstate(data)
+            try:
+                slave.fmu.setFMUstate(fmu_state)
+            finally:
+                slave.fmu.freeFMUstate(fmu_state)
+        self.k, self.result = state.k, None
+
+    def _require_state_support(self):
+        if self._wall0 is None:
+            raise RuntimeError("initialize() the execution first")
+        for name, slave in self.slaves.items():
+            cs = slave.md.coSimulation
+            if not (cs.canGetAndSetFMUstate and cs.canSerializeFMUstate):
+                raise UserError(str(slave.path), name, "the FMU does not declare canGetAndSetFMUstate "
+                                "and canSerializeFMUstate", "save and restore only executions of FMUs that can")
 
     def terminate(self):
         """Terminate and free every instance (on every path), then stop the observers."""

@@ -24,6 +24,8 @@ import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from nms_models.lti import MAX_STEP
+
 from .. import resources
 from ..master import UserError
 from .checks import check_type, read_toml, unknown_key
@@ -34,7 +36,8 @@ SCENARIO_DIR = resources.SCENARIOS
 DEFAULT_STEP = 1e-3
 # Largest macro step with which dlc_80 still runs stable and unclipped (measured,
 # docs/numerics.md): the contact + wheel + rack coupling across FMUs (interpretation H3).
-MAX_STABLE_STEP = 4e-3
+# The FMUs refuse longer steps themselves.
+MAX_STABLE_STEP = MAX_STEP
 POSITIVE = {"vx", "m", "Iz", "a", "b", "J_s", "m_r", "r_swr", "i_sw", "e", "J_arm", "T_limit",
             "f_act", "f_butterworth", "tau_visual", "n_visual_stages", "K_cont", "beta_act"}
 NON_NEGATIVE = {"b_sw", "k_s", "b_s", "b_r", "K_assist", "C_f", "C_r", "u_cc", "u_spin", "T_prev",

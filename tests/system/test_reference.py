@@ -59,3 +59,41 @@ def test_smith_predictor_variant_matches_the_reference_at_1_ms(run_scenario):
     assert np.max(np.abs(data["vehicle.Y"] - ref["vehicle.Y"])) < 0.01            # measured 0.28 mm
     peak = np.max(np.abs(ref["driver.T_hand"]))
     assert np.max(np.abs(data["driver.T_hand"] - ref["driver.T_hand"])) < 0.05 * peak   # measured 0.3 %
+
+
+def run_with_steps(fmu_dir, steps):
+    """dlc_80 on our master's exchange, the communication step changing as given; rows at
+    every communication point: (t, Y, T_hand)."""
+    from cosim.nms import run
+    sc = scenario.load("dlc_80")
+    ex, _, _ = run.prepare(sc, fmu_dir)
+    ex.initialize()
+    algorithm, vehicle, driver = ex.algorithm, ex.slaves["vehicle"], ex.slaves["driver"]
+    vrs = ([vehicle.variables["Y"].valueReference], [driver.variables["T_hand"].valueReference])
+    t, rows = 0.0, []
+    for h in steps:
+        algorithm.h = h
+        algorithm.do_step(t)
+        t += h
+        algorithm.exchange(t)
+        rows.append((t, vehicle.fmu.getReal(vrs[0])[0], driver.fmu.getReal(vrs[1])[0]))
+    ex.terminate()
+    return np.array(rows)
+
+
+def test_changing_communication_steps_keep_the_accuracy_of_the_steps_used(fmu_dir, run_scenario, dlc_reference):
+    """A host that changes the step (1, 2 and 0.5 ms blocks, 0.2-0.4 s each) gets the error of
+    steps of those sizes, checked against the reference at every communication point."""
+    duration = scenario.load("dlc_80").experiment.duration
+    block = [1e-3] * 200 + [2e-3] * 200 + [0.5e-3] * 400
+    steps = (block * int(np.ceil(duration / 0.8)))
+    steps = steps[:int(np.searchsorted(np.cumsum(steps), duration - 1e-9)) + 1]
+    rows = run_with_steps(fmu_dir, steps)
+    k = np.rint(rows[:, 0] / 1e-3)
+    on_grid = np.abs(rows[:, 0] - k * 1e-3) < 1e-9          # the reference is sampled every 1 ms
+    rows, idx = rows[on_grid], k[on_grid].astype(int)
+    dY = np.max(np.abs(rows[:, 1] - dlc_reference["vehicle.Y"][idx]))
+    dT = np.max(np.abs(rows[:, 2] - dlc_reference["driver.T_hand"][idx]))
+    dY2, dT2, _ = errors(run_scenario, dlc_reference, 2e-3)
+    print(f"variable steps: dY {dY:.3g} m, dT {dT:.3g} Nm; fixed 2 ms: dY {dY2:.3g} m, dT {dT2:.3g} Nm")
+    assert dY < 1.5 * dY2 and dT < 1.5 * dT2                # measured 1.06 and 1.17 times
