@@ -11,7 +11,6 @@ UnitDefinitions and InitialUnknowns, which pythonfmu does not write.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import importlib.util
 import json
 import re
@@ -34,11 +33,7 @@ DEFAULT_OUT = resources.default_fmu_dir()   # build/fmus in a clone; see cosim/r
 
 
 def source_hash() -> str:
-    h = hashlib.sha256()
-    for path in sorted(CORE.glob("*.py")) + sorted(SRC.glob("*.py")) + sorted(SRC.glob("*.c")):
-        h.update(path.name.encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()[:10]
+    return resources.fmu_source_hash()
 
 
 def _load(path: Path, name: str):

@@ -19,6 +19,7 @@ This module imports nothing of ours: build_fmus.py and every layer may use it.
 """
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import os
 import sys
@@ -55,6 +56,16 @@ OPTIMIZATIONS = data_dir("optimizations")
 FMUS_SRC = data_dir("fmus_src")
 NMS_MODELS = _nms_models_dir()
 THESIS_DATA = PACKAGE / "studies" / "data"         # transcribed thesis tables (package data)
+
+
+def fmu_source_hash() -> str:
+    """Hash of the sources every FMU bundles (nms_models, fmus_src): the FMUs' package name is
+    _nmsfmu_<hash>, so a run can tell FMUs built from other sources."""
+    h = hashlib.sha256()
+    for path in sorted(NMS_MODELS.glob("*.py")) + sorted(FMUS_SRC.glob("*.py")) + sorted(FMUS_SRC.glob("*.c")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:10]
 
 
 def find(name_or_path: str, folder: str, directory: Path | None = None) -> Path:

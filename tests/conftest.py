@@ -1,8 +1,6 @@
 """Shared fixtures: the three FMUs are built once per test session into a temporary folder."""
 from __future__ import annotations
 
-import atexit
-import os
 import sys
 from pathlib import Path
 
@@ -38,25 +36,3 @@ def run_scenario(fmu_dir, tmp_path_factory):
             cache[key] = (summary, read_results(out / "results.csv"), out)
         return cache[key]
     return run
-
-
-_SESSION = {}
-
-
-def pytest_sessionfinish(session, exitstatus):
-    _SESSION["exitstatus"] = int(exitstatus)
-
-
-@pytest.hookimpl(trylast=True)
-def pytest_unconfigure(config):
-    """Known defect, open in issue 7 (clean exit): a process that has run pythonfmu FMUs can
-    abort after its interpreter has finished (glibc reports a corrupted heap in the native exit
-    handlers), which turned one finished, all-green session into exit 134. Every result has been
-    reported by now: run the Python exit handlers (temporary FMU folders), then end the process
-    with pytest's own exit status, skipping the native ones. Remove once the FMUs exit cleanly."""
-    if "exitstatus" in _SESSION:
-        atexit._run_exitfuncs()
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(_SESSION["exitstatus"])
-

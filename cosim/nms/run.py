@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import zipfile
 from pathlib import Path
 
 from .. import resources
@@ -48,14 +49,25 @@ def file_digest(path: Path) -> str:
 
 
 def check_built(fmu_dir: Path, instances=wiring.INSTANCES):
-    """One line naming the folder looked in and the fix when an FMU of ours is not built there."""
+    """One line naming the folder looked in and the fix when an FMU of ours is not built there,
+    or was built from other sources than these (an edited model or an upgraded package: its
+    results would silently be the old model's)."""
+    default = Path(fmu_dir).resolve() == DEFAULT_FMU_DIR.resolve()
+    fix = ("run 'cosim build', which builds into it" if default
+           else f"run 'cosim build --out {fmu_dir}', or give --fmus the folder of the built FMUs")
     missing = [wiring.fmu_path(fmu_dir, i).name for i in instances if not wiring.fmu_path(fmu_dir, i).is_file()]
     if missing:
-        default = Path(fmu_dir).resolve() == DEFAULT_FMU_DIR.resolve()
         raise UserError(str(fmu_dir), ", ".join(missing),
                         f"FMU not found in {'the default FMU folder (' + resources.fmu_dir_rule() + ')' if default else 'this folder'}",
-                        "run 'cosim build', which builds into it" if default
-                        else f"run 'cosim build --out {fmu_dir}', or give --fmus the folder of the built FMUs")
+                        fix)
+    current = f"_nmsfmu_{resources.fmu_source_hash()}"
+    for instance in instances:
+        path = wiring.fmu_path(fmu_dir, instance)
+        with zipfile.ZipFile(path) as z:
+            bundles = {n.split("/")[1] for n in z.namelist() if n.startswith("resources/_nmsfmu_")}
+        if bundles != {current}:
+            raise UserError(str(path), "build", f"built from other model sources ({', '.join(sorted(bundles)) or 'none'}) "
+                            f"than this nms-cosim ({current})", fix.replace("builds into it", "rebuilds it"))
 
 
 def prepare(sc: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, vehicle_file=None, observers=()):

@@ -24,8 +24,7 @@ def test_fmu_passes_fmpy_validation(fmu_dir, model):
 @pytest.mark.parametrize("model", MODELS)
 def test_fmu_runs_standalone_with_default_inputs(fmu_dir, model, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)                      # runs from any directory
-    result = fmpy.simulate_fmu(str(fmu_dir / f"{model}.fmu"), stop_time=0.5, step_size=1e-3,
-                               output_interval=0.1)
+    result = fmpy.simulate_fmu(str(fmu_dir / f"{model}.fmu"), stop_time=0.5, output_interval=1e-3)
     assert result["time"][-1] == pytest.approx(0.5)
     if model == "VehicleBicycle":
         assert result["X"][-1] == pytest.approx(0.5 * 80 / 3.6, rel=1e-9)

@@ -137,6 +137,16 @@ def test_missing_fmu_is_one_line(capsys, tmp_path):
     assert_one_line_error(code, err, "FMU not found", "cosim build")
 
 
+def test_fmus_built_from_other_model_sources_are_refused(capsys, tmp_path, fmu_dir, monkeypatch):
+    """An edited nms_models or an upgraded package with FMUs of the old sources would give the
+    old model's numbers under the new name: refused, naming the rebuild."""
+    from cosim import resources
+    monkeypatch.setattr(resources, "fmu_source_hash", lambda: "0123456789")
+    code, _, err = run_cli(capsys, "run", "dlc_80", "--out", str(tmp_path / "o"), "--fmus", str(fmu_dir))
+    assert_one_line_error(code, err, "built from other model sources", "_nmsfmu_0123456789", "cosim build --out")
+    assert not (tmp_path / "o").exists()
+
+
 def test_unknown_scenario_is_one_line(capsys, tmp_path):
     code, _, err = run_cli(capsys, "run", "dlc_81", "--out", str(tmp_path / "o"))
     assert_one_line_error(code, err, "dlc_81", "not found")

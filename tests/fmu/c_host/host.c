@@ -8,7 +8,8 @@
  * and its serialisation, steps to STEPS (first pass), restores the state, steps to STEPS again
  * (second pass), then deserialises into a fresh instance and steps it to STEPS (third pass);
  * it prints the three values per FMU, which must agree bit for bit.
- * Output lines: "ID value [value value]" with %.17g. Exit 0 on success, 1 on any failed call.
+ * Output lines: "ID value [value value]" with %.17g; on stderr the time of the first FMU's
+ * load + instantiate + initialise (which starts Python). Exit 0 on success, 1 on a failed call.
  */
 #include <dlfcn.h>
 #include <math.h>
@@ -16,6 +17,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include "fmi2Functions.h"
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
@@ -125,6 +127,8 @@ int main(int argc, char **argv) {
     int state_mode = strcmp(argv[3], "state") == 0;
     Fmu *fmus = calloc(n, sizeof(Fmu));
     fmi2Component *comps = calloc(n, sizeof(fmi2Component));
+    struct timespec t0, t1;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
     for (int i = 0; i < n; i++) {
         char **a = argv + 4 + 6 * i;
         fmus[i].id = a[1];
@@ -134,6 +138,10 @@ int main(int argc, char **argv) {
         fmus[i].amplitude = atof(a[5]);
         load(&fmus[i], a[0]);
         comps[i] = start(&fmus[i]);
+        if (i == 0) {
+            clock_gettime(CLOCK_MONOTONIC, &t1);
+            fprintf(stderr, "first instantiate: %.3f s\n", (t1.tv_sec - t0.tv_sec) + 1e-9 * (t1.tv_nsec - t0.tv_nsec));
+        }
     }
     for (int i = 0; i < n; i++) {
         Fmu *f = &fmus[i];
