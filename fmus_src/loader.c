@@ -14,6 +14,8 @@
  *   modules (numpy, scipy) are not safe to unload at exit.
  * - pythonfmu maps do_step returning False to fmi2Discard; our models return False only to refuse
  *   a step (with a logged message), which is fmi2Error.
+ * - pythonfmu passes no message to the host's logger unless debug logging is on: a host would see
+ *   "status 3" without the reason. Error and fatal messages always reach the logger.
  *
  * loader_config.h (written by build_fmus.py) defines NMS_LIBPYTHON, NMS_PYTHON_HOME and
  * NMS_PYTHON_PATH (NULL-terminated list of module search paths).
@@ -31,6 +33,8 @@
 #include "loader_config.h"
 
 #define REAL_LIBRARY "pythonfmu-export.so"
+
+static const fmi2String ERROR_CATEGORIES[] = {"logStatusError", "logStatusFatal"};
 
 /* every forwarded function, by its FMI type */
 #define FMI2_FORWARDED(X) \
@@ -149,7 +153,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
             fprintf(stderr, "%s: %s\n", instanceName ? instanceName : "FMU", load_error);
         return NULL;
     }
-    return real.fmi2Instantiate(instanceName, fmuType, guid, resourceLocation, functions, visible, loggingOn);
+    fmi2Component c = real.fmi2Instantiate(instanceName, fmuType, guid, resourceLocation, functions, visible,
+                                           loggingOn);
+    if (c && !loggingOn) real.fmi2SetDebugLogging(c, fmi2True, 2, ERROR_CATEGORIES);
+    return c;
+}
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String categories[]) {
+    return on ? real.fmi2SetDebugLogging(c, on, n, categories) : real.fmi2SetDebugLogging(c, fmi2True, 2, ERROR_CATEGORIES);
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_set_prior) {
@@ -161,7 +172,6 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
 #define PASS(name, params, args) \
     fmi2Status name params { return real.name args; }
 
-PASS(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]), (c, on, n, cats))
 void fmi2FreeInstance(fmi2Component c) { real.fmi2FreeInstance(c); }
 PASS(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean tol_on, fmi2Real tol, fmi2Real t0, fmi2Boolean stop_on,
                            fmi2Real t1), (c, tol_on, tol, t0, stop_on, t1))

@@ -9,6 +9,9 @@ class UserError(Exception):
         text = f"{where}: {field}: {problem}"
         super().__init__(text + (f" (fix: {fix})" if fix else ""))
 
+    def __reduce__(self):               # raised in a worker process, it must arrive whole
+        return type(self), (self.where, self.field, self.problem, self.fix)
+
 
 class StopRun(Exception):
     """Raised by an observer to end a run early with a status of its own choosing
@@ -17,6 +20,9 @@ class StopRun(Exception):
     def __init__(self, status: str, message: str):
         self.status, self.message = status, message
         super().__init__(message)
+
+    def __reduce__(self):
+        return type(self), (self.status, self.message)
 
 
 class FmuCallFailed(Exception):

@@ -23,6 +23,7 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from .. import resources
+from ..master import UserError
 from ..nms import metrics, run, scenario, wiring
 
 DEFAULT_CACHE = resources.default_cache_dir()      # .cache/runs of a clone (cosim/resources.py)
@@ -177,16 +178,26 @@ class Batch:
                 self._tick(total=1, done=1)
                 return done
             self._tick(total=1)
-        inner = self.client.submit(run_one, spec, self.fmu_dir, pure=False) if self.client else \
-            self.pool.submit(run_one, spec, self.fmu_dir)
+        try:
+            inner = self.client.submit(run_one, spec, self.fmu_dir, pure=False) if self.client else \
+                self.pool.submit(run_one, spec, self.fmu_dir)
+        except BaseException:                  # a broken pool: no point may wait forever on it
+            with self._lock:
+                del self._inflight[key]
+            raise
 
         def finish(f):
+            # every path sets `done`: a callback's exception would be swallowed, its waiters hang
             try:
                 result = f.result()
+                self.cache.put(key, result)
+            except UserError as err:           # bad input found in the worker: the caller's error
+                with self._lock:
+                    del self._inflight[key]
+                done.set_exception(err)
+                return
             except Exception as err:           # the worker itself broke: keep it as a failed run
                 result = {"status": "failed", "message": f"worker: {err}", "metrics": {}}
-            else:
-                self.cache.put(key, result)
             with self._lock:
                 self.computed += 1
                 self._tick(done=1)

@@ -168,3 +168,16 @@ def test_contradicting_or_unknown_enumeration_values_are_refused(fmu_dir, start_
         slave.initialise(start_values, "test")
     assert message in " ".join(m for _, m in slave.messages)
     slave.close()
+
+
+def test_the_reason_of_an_error_reaches_a_host_that_did_not_ask_for_debug_logging(fmu_dir, tmp_path, monkeypatch):
+    """pythonfmu passes messages only with debug logging on: FMPy's simulate_fmu (debug logging
+    off) used to say 'status 3' and nothing else. The loader always passes errors."""
+    monkeypatch.chdir(tmp_path)
+    messages = []
+
+    def logger(env, instance, status, category, message):
+        messages.append((status, message.decode() if isinstance(message, bytes) else message))
+    with pytest.raises(FMICallException):
+        fmpy.simulate_fmu(str(fmu_dir / "DriverNMS.fmu"), stop_time=7.0, logger=logger)
+    assert any(status == 3 and "use a step of at most 0.004 s" in text for status, text in messages), messages

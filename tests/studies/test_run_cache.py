@@ -86,3 +86,19 @@ def test_a_batch_computes_a_run_once_and_then_serves_it_from_the_cache(user_scen
     with Batch(fmu_dir, tmp_path / "cache", workers=1, progress=False) as batch:
         assert batch.run([spec]) == [first]
         assert (batch.computed, batch.cached) == (0, 1)
+
+
+def test_bad_input_found_in_a_worker_reaches_the_caller_whole_and_nothing_waits_forever(user_scenario, fmu_dir, tmp_path):
+    """A UserError raised in a worker process used to break the pool (it could not be
+    unpickled), and a point whose submission failed stayed 'in flight' for ever."""
+    import pickle
+    from cosim.master import StopRun, UserError
+    err = pickle.loads(pickle.dumps(UserError("f.toml", "driver.nope", "unknown", "fix it")))
+    assert (err.where, err.field, err.problem, err.fix) == ("f.toml", "driver.nope", "unknown", "fix it")
+    assert pickle.loads(pickle.dumps(StopRun("uncontrollable", "left the road"))).status == "uncontrollable"
+    bad = RunSpec(str(user_scenario), ("driver.nope=1",))
+    with Batch(fmu_dir, tmp_path / "cache", workers=1, progress=False) as batch:
+        for _ in range(2):                                # the second try is not served a dead future
+            with pytest.raises(UserError, match="nope"):
+                batch.submit(bad).result(timeout=300)
+        assert batch.run([RunSpec(str(user_scenario))])[0]["status"] == "ok"     # the pool still works
