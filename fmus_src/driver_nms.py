@@ -50,11 +50,8 @@ class DriverNMS(ThinSlave):
     def do_step(self, current_time, step_size):
         if not self.check_step(step_size, MAX_STEP):
             return False
-        if self.stepper is None:
-            self.stepper = DriverStepper(self.driver, step_size)
-        elif step_size != self.stepper.h:
-            self.stepper.retime(step_size)
-        out = self.stepper.step(current_time, self.sw_angle, self.sw_rate, self.veh_X, self.veh_Y,
+        stepper = self.stepper_for(step_size, DriverStepper, self.driver)
+        out = stepper.step(current_time, self.sw_angle, self.sw_rate, self.veh_X, self.veh_Y,
                                 self.veh_psi, self.veh_vy, self.veh_yaw_rate, self.sw_angle_command)
         self.__dict__.update(out)
         return self.check_outputs(current_time + step_size)

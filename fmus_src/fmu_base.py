@@ -138,6 +138,17 @@ class ThinSlave(Fmi2Slave):
                  status=Fmi2Status.error)
         return False
 
+    def stepper_for(self, step_size: float, stepper_class, model):
+        """The stepper for this step: made at the first step, re-discretised when the host changes
+        the step. A difference below 1e-9 of the step is the host's time arithmetic (a step
+        computed as t_k+1 - t_k from nanoseconds, as libcosim does), not a change: the step
+        stays as it is, or every step would be discretised anew."""
+        if self.stepper is None:
+            self.stepper = stepper_class(model, step_size)
+        elif abs(step_size - self.stepper.h) > 1e-9 * self.stepper.h:
+            self.stepper.retime(step_size)
+        return self.stepper
+
     def check_outputs(self, time: float) -> bool:
         """False (a logged error) when an output is not finite or beyond OUTPUT_BOUND."""
         d = self.__dict__

@@ -45,11 +45,8 @@ class SteeringSystem(ThinSlave):
     def do_step(self, current_time, step_size):
         if not self.check_step(step_size, MAX_STEP):
             return False
-        if self.stepper is None:
-            self.stepper = SteeringStepper(self.system, step_size)
-        elif step_size != self.stepper.h:
-            self.stepper.retime(step_size)
-        y = self.stepper.step(np.array((self.T_hand, self.Fy_front, self.F_rack_dist)))
+        stepper = self.stepper_for(step_size, SteeringStepper, self.system)
+        y = stepper.step(np.array((self.T_hand, self.Fy_front, self.F_rack_dist)))
         for name, value in zip(CORE_OUTPUTS, y.tolist()):
             setattr(self, name, value)
         return self.check_outputs(current_time + step_size)

@@ -48,11 +48,7 @@ class VehicleBicycle(ThinSlave):
     def do_step(self, current_time, step_size):
         if not self.check_step(step_size, MAX_STEP):
             return False
-        if self.stepper is None:
-            self.stepper = VehicleStepper(self.model, step_size)
-        elif step_size != self.stepper.h:
-            self.stepper.retime(step_size)
-        st = self.stepper
+        st = self.stepper_for(step_size, VehicleStepper, self.model)
         self.Fy_front, self.alpha_front, self.ay = st.step(self.delta_front, self.F_dist_front)
         self.vy, self.yaw_rate, self.X, self.Y, self.psi = st.x
         return self.check_outputs(current_time + step_size)

@@ -1,0 +1,38 @@
+"""fmus_src/fmu_base.py: when a communication step counts as changed."""
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "fmus_src"))
+from fmu_base import ThinSlave  # noqa: E402
+
+
+class Stepper:
+    def __init__(self, model, h):
+        self.h, self.retimed = h, []
+
+    def retime(self, h):
+        self.h = h
+        self.retimed.append(h)
+
+
+class Slave(ThinSlave):
+    def do_step(self, current_time, step_size):
+        return True
+
+
+def test_a_step_computed_from_nanosecond_times_is_not_a_change_but_a_real_change_is():
+    """libcosim passes t_k+1 - t_k: 1 ms give or take 1e-16 s. Taken for a change, every step
+    was discretised anew (the 7 s lane change took 135 s in libcosim, and 7 s once steps that differ by rounding count as one)."""
+    slave = Slave(instance_name="x")
+    slave.stepper = None
+    times = np.arange(0, 2001) * 1_000_000 * 1e-9 + 1000.0
+    jittered = np.diff(times)
+    assert len(set(jittered.tolist())) > 1
+    for h in jittered:
+        stepper = slave.stepper_for(float(h), Stepper, None)
+    assert stepper.retimed == []
+    slave.stepper_for(2e-3, Stepper, None)
+    slave.stepper_for(2e-3 * (1 + 1e-12), Stepper, None)
+    assert stepper.retimed == [2e-3]
