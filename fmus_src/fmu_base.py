@@ -152,6 +152,8 @@ class ThinSlave(Fmi2Slave):
     def check_outputs(self, time: float) -> bool:
         """False (a logged error) when an output is not finite or beyond OUTPUT_BOUND."""
         d = self.__dict__
+        if sum(map(abs, map(d.__getitem__, self.output_names))) <= OUTPUT_BOUND:
+            return True                  # every output finite and in range (NaN compares False)
         for name in self.output_names:
             value = d[name]
             if not (math.isfinite(value) and abs(value) <= OUTPUT_BOUND):
