@@ -33,7 +33,7 @@ def host(tmp_path_factory):
         pytest.skip("needs gcc")
     exe = tmp_path_factory.mktemp("c_host") / "host"
     subprocess.run(["gcc", "-O1", "-Wall", f"-I{build_fmus._fmi2_headers()}", "-o", str(exe), str(HOST_SOURCE),
-                    "-ldl", "-lm"], check=True, capture_output=True)
+                    "-ldl", "-lm", "-lpthread"], check=True, capture_output=True)
     return exe
 
 
@@ -95,6 +95,16 @@ def test_c_host_restores_and_deserialises_the_state_bit_identically(host, fmu_ar
     assert set(values) == set(MODELS)
     for model, (first, second, third) in values.items():
         assert first != 0.0 and first == second == third, model
+
+
+@needs_gcc
+def test_c_host_may_step_each_fmu_from_a_worker_thread(host, fmu_args, fmu_dir, tmp_path):
+    """Python started by the loader in the main thread; the three FMUs then step at once, each in
+    a thread of its own (pythonfmu takes the interpreter lock per call)."""
+    expected = {m: python_host_value(fmu_dir, m) for m in MODELS}
+    proc = run_host(host, "threads", MODELS, fmu_args, tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert {m: v[0] for m, v in printed(proc.stdout).items()} == expected
 
 
 FMPY_SCRIPT = """

@@ -7,12 +7,14 @@
  * at the end, IN that of a Real input set to AMPLITUDE * sin(2 pi t) before every step. MODE "plain" steps STEPS times. MODE "state" steps STEPS/2, takes the FMU state
  * and its serialisation, steps to STEPS (first pass), restores the state, steps to STEPS again
  * (second pass), then deserialises into a fresh instance and steps it to STEPS (third pass);
- * it prints the three values per FMU, which must agree bit for bit.
+ * it prints the three values per FMU, which must agree bit for bit. MODE "threads" steps each
+ * FMU in a thread of its own (instantiated in the main thread, as hosts with worker pools do).
  * Output lines: "ID value [value value]" with %.17g; on stderr the time of the first FMU's
  * load + instantiate + initialise (which starts Python). Exit 0 on success, 1 on a failed call.
  */
 #include <dlfcn.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -117,14 +119,27 @@ static void stop(Fmu *f, fmi2Component c) {
     f->free_instance(c);
 }
 
+typedef struct {
+    Fmu *f;
+    fmi2Component c;
+    int steps;
+    double h;
+} Job;
+
+static void *run_job(void *arg) {
+    Job *job = arg;
+    advance(job->f, job->c, 0, job->steps, job->h);
+    return NULL;
+}
+
 int main(int argc, char **argv) {
     if (argc < 10 || (argc - 4) % 6 != 0) {
-        fprintf(stderr, "usage: host STEPS H plain|state DIR ID GUID OUT IN AMPLITUDE [...]\n");
+        fprintf(stderr, "usage: host STEPS H plain|state|threads DIR ID GUID OUT IN AMPLITUDE [...]\n");
         return 2;
     }
     int steps = atoi(argv[1]), n = (argc - 4) / 6;
     double h = atof(argv[2]);
-    int state_mode = strcmp(argv[3], "state") == 0;
+    int state_mode = strcmp(argv[3], "state") == 0, thread_mode = strcmp(argv[3], "threads") == 0;
     Fmu *fmus = calloc(n, sizeof(Fmu));
     fmi2Component *comps = calloc(n, sizeof(fmi2Component));
     struct timespec t0, t1;
@@ -143,7 +158,19 @@ int main(int argc, char **argv) {
             fprintf(stderr, "first instantiate: %.3f s\n", (t1.tv_sec - t0.tv_sec) + 1e-9 * (t1.tv_nsec - t0.tv_nsec));
         }
     }
-    for (int i = 0; i < n; i++) {
+    if (thread_mode) {
+        pthread_t *threads = calloc(n, sizeof(pthread_t));
+        Job *jobs = calloc(n, sizeof(Job));
+        for (int i = 0; i < n; i++) {
+            jobs[i] = (Job){&fmus[i], comps[i], steps, h};
+            pthread_create(&threads[i], NULL, run_job, &jobs[i]);
+        }
+        for (int i = 0; i < n; i++) pthread_join(threads[i], NULL);
+        for (int i = 0; i < n; i++) printf("%s %.17g\n", fmus[i].id, value(&fmus[i], comps[i]));
+        free(threads);
+        free(jobs);
+    }
+    for (int i = 0; i < n && !thread_mode; i++) {
         Fmu *f = &fmus[i];
         if (!state_mode) {
             advance(f, comps[i], 0, steps, h);
