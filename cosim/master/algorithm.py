@@ -7,7 +7,11 @@ extrapolates them itself from the samples it receives.
 """
 from __future__ import annotations
 
-from .errors import FmuCallFailed, UserError
+import math
+
+from .errors import FmuCallFailed, StopRun, UserError
+
+_INF = math.inf
 
 
 def _affine(expr: str, factor: float, offset: float) -> str:
@@ -39,8 +43,9 @@ class FixedStepAlgorithm:
     def do_step(self, t: float):
         h = self.h
         for name, do_step, comp in self._steppers:
-            if do_step(comp, t, h, 1) > 1:
-                raise FmuCallFailed(name, "fmi2DoStep")
+            status = do_step(comp, t, h, 1)
+            if status > 1:                     # fmi2Discard or worse: the step did not happen
+                raise FmuCallFailed(name, "fmi2DoStep", status)
 
 
 def _compile_exchange(system, slaves, manipulators):
@@ -48,9 +53,11 @@ def _compile_exchange(system, slaves, manipulators):
 
     Generated as straight-line code (one statement per input, the linear transformation folded
     into constants): the exchange is most of the master's own time per macro step, and a loop
-    over link tuples costs twice as much.
+    over link tuples costs twice as much. Every output read is checked finite (one C-level sum
+    per FMU): a NaN must stop the run naming the FMU that produced it, not the one it reaches.
     """
-    env, lines = {"FmuCallFailed": FmuCallFailed}, ["def exchange(t):"]
+    env = {"FmuCallFailed": FmuCallFailed, "non_finite": non_finite, "INF": _INF}
+    lines = ["def exchange(t):"]
     sources = {}                                   # slave -> [fmu output]
     for c in system.connections:
         var = system.instances[c.source[0]].port(c.source[1]).variable
@@ -61,7 +68,9 @@ def _compile_exchange(system, slaves, manipulators):
         fmu = slaves[name].fmu
         env[f"get{i}"], env[f"c{i}"] = raw(fmu, "fmi2GetReal"), fmu.component
         env[f"vr{i}"], env[f"b{i}"], n = slaves[name].real_io(names)
-        lines.append(f"    if get{i}(c{i}, vr{i}, {n}, b{i}) > 1: raise FmuCallFailed('{name}', 'fmi2GetReal')")
+        env[f"names{i}"] = [system.instances[name].port_of_variable(v) for v in names]
+        lines.append(f"    if (s := get{i}(c{i}, vr{i}, {n}, b{i})) > 1: raise FmuCallFailed('{name}', 'fmi2GetReal', s)")
+        lines.append(f"    if not -INF < sum(b{i}) < INF: non_finite('{name}', names{i}, b{i}, t)")
     terms = {}                                     # (slave, fmu input) -> [expression]
     src_index = {s: {v: i for i, v in enumerate(vs)} for s, vs in sources.items()}
     src_buf = {s: f"b{i}" for i, s in enumerate(sources)}
@@ -83,8 +92,18 @@ def _compile_exchange(system, slaves, manipulators):
         env[f"set{i}"], env[f"d{i}"] = raw(fmu, "fmi2SetReal"), fmu.component
         env[f"wr{i}"], env[f"w{i}"], n = slaves[name].real_io([var for var, _ in items])
         lines += [f"    w{i}[{k}] = {expr}" for k, (_, expr) in enumerate(items)]
-        lines.append(f"    if set{i}(d{i}, wr{i}, {n}, w{i}) > 1: raise FmuCallFailed('{name}', 'fmi2SetReal')")
+        lines.append(f"    if (s := set{i}(d{i}, wr{i}, {n}, w{i})) > 1: raise FmuCallFailed('{name}', 'fmi2SetReal', s)")
     if len(lines) == 1:
         lines.append("    pass")
     exec(compile("\n".join(lines), "<exchange>", "exec"), env)
     return env["exchange"]
+
+
+def non_finite(instance: str, ports: list, values, t: float):
+    """Stop the run ("failed") naming the instance, the port and the time of the first value
+    that is NaN or infinite; nothing when every value is finite (a sum that overflowed)."""
+    for (port, variable), x in zip(ports, values):
+        if not math.isfinite(x):
+            name = port if port == variable else f"{port} (FMU variable {variable})"
+            raise StopRun("failed", f"t = {t:.4f} s: {instance}: output {name} is {x}: the FMU diverged "
+                          "or is broken; no later value was recorded")

@@ -26,4 +26,4 @@ class StopRun(Exception):
 
 
 class FmuCallFailed(Exception):
-    """An FMI call returned fmi2Error or worse; args: (instance name, function)."""
+    """An FMI call returned fmi2Discard or worse; args: (instance name, function, status)."""

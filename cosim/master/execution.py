@@ -8,23 +8,31 @@ or step by step: ex.initialize(); ex.step(); ex.simulate_until(2.0); ...; ex.ter
 A whole execution can be saved and restored (save_state / restore_state), also into a fresh
 execution of the same system: every FMU's serialised state and the step count.
 Errors become a RunResult: an observer's StopRun keeps its status, an FMU that refuses a call
-gives "failed" with that FMU's own first error message. Bad input raises UserError before any
-FMU is instantiated.
+gives "failed" with that FMU's own first error message, an output that is NaN or infinite
+gives "failed" naming the instance, the port and the time (it is never observed). SIGINT or
+SIGTERM under interrupt.handled() end the run between two macro steps as "interrupted"
+(FMU code is never interrupted: interrupt.py). Bad input raises UserError before any FMU is
+instantiated.
 """
 from __future__ import annotations
 
+import math
 import time as wallclock
 from dataclasses import dataclass
 
-from .algorithm import FixedStepAlgorithm, raw
+from .. import interrupt
+from .algorithm import FixedStepAlgorithm, non_finite, raw
 from .errors import FmuCallFailed, StopRun, UserError
 from .slave import Slave
 from .system import SystemStructure
 
 
+FMI_STATUS = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
+
+
 @dataclass
 class RunResult:
-    status: str            # ok | failed | the status of an observer's StopRun
+    status: str            # ok | failed | interrupted | the status of an observer's StopRun
     message: str
     t_end: float
     wall_seconds: float
@@ -127,11 +135,16 @@ class Execution:
         if self.result is not None and self.result.status != "ok":
             raise RuntimeError(f"the execution has ended ({self.result.status})")
         n = int(round(t_end / self.algorithm.h))
-        step = self.step
+        step, signals = self.step, interrupt.STATE
         try:
-            while self.k < n:
-                step()
+            with interrupt.deferred():
+                while self.k < n:
+                    if signals.pending is not None:
+                        raise interrupt.Interrupted(signals.pending)
+                    step()
             self.result = self._result("ok", "")
+        except interrupt.Interrupted as sig:
+            self.result = self._result("interrupted", f"{sig.name} at t = {self.time:.4f} s")
         except StopRun as err:
             self.result = self._result(err.status, err.message)
         except UserError:
@@ -192,7 +205,8 @@ class Execution:
     def run(self, until: float) -> RunResult:
         try:
             try:
-                self.initialize()
+                with interrupt.deferred():     # instantiation runs FMU code too
+                    self.initialize()
             except UserError:
                 raise
             except StopRun as err:
@@ -211,18 +225,29 @@ class Execution:
         return RunResult(status, message, self.time, wall, self.k)
 
     def _failed(self, err) -> RunResult:
-        """An FMU refused a call: the root cause is that FMU's own first error message."""
-        if isinstance(err, FmuCallFailed):
-            self.slaves[err.args[0]].healthy = False
+        """An FMU refused a call: the root cause is the FMU's own first error message (the
+        refusing FMU's, else the first FMU that logged an error), else the call and its status."""
         slaves = list(self.slaves.values())
+        if isinstance(err, FmuCallFailed):
+            name, call, status = err.args
+            refusing = self.slaves[name]
+            refusing.healthy = False
+            slaves = [refusing] + [s for s in slaves if s is not refusing]
+            fallback = f"{name}: {call} returned {FMI_STATUS[status] if 0 <= status < 6 else status} " \
+                       "and logged no message"
+        else:
+            fallback = f"{type(err).__name__}: {err}"
         culprit = next((s for s in slaves if any(st >= 3 for st, _ in s.messages)), None) or \
             next((s for s in slaves if s.messages), None)
-        detail = f"{culprit.name}: {culprit.first_error()}" if culprit else str(err)
+        detail = f"{culprit.name}: {culprit.first_error()}" if culprit else fallback
         return self._result("failed", f"t = {self.time:.4f} s: {detail}")
 
     def _sampler(self):
-        """sample(): every Real output of every instance, port transformations applied."""
-        _, plan = self.recorded_columns()
+        """sample(): every Real output of every instance, port transformations applied; a value
+        that is not finite stops the run before anyone observes it."""
+        columns, plan = self.recorded_columns()
+        ports = [tuple(c.split(".", 1)) for c in columns]
+        variables = [v for outs, _, _ in plan.values() for v in outs]
         io = []
         for name, (outs, factors, offsets) in plan.items():
             fmu = self.slaves[name].fmu
@@ -234,5 +259,12 @@ class Execution:
             for get, comp, vrs, buf, n, transforms in io:
                 get(comp, vrs, n, buf)
                 values.extend([f * x + o for x, (f, o) in zip(buf, transforms)])
+            if not -math.inf < sum(values) < math.inf:
+                self._non_finite_sample(ports, variables, values)
             return values
         return sample
+
+    def _non_finite_sample(self, ports, variables, values):
+        for (instance, port), variable, x in zip(ports, variables, values):
+            if not math.isfinite(x):
+                non_finite(instance, [(port, variable)], [x], self.time)

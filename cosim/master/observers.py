@@ -45,19 +45,33 @@ class CsvRecorder(Observer):
 
 
 class TimeSeries(Observer):
-    """Keeps every sample in memory; table() gives the columns as numpy arrays by name."""
+    """Keeps every sample in memory, in one float array allocated at start for the expected
+    number of rows (doubled should a run go beyond it): the memory of a run is known before it
+    starts and does not grow while it runs. table() gives the columns as numpy arrays by name."""
 
-    def __init__(self):
-        self.columns, self.rows = ["time"], []
+    def __init__(self, rows: int = 1024):
+        self.columns, self._capacity = ["time"], max(int(rows), 16)
+        self._data, self._n = np.empty((0, 1)), 0
 
     def start(self, columns):
-        self.columns, self.rows = ["time"] + columns, []
+        self.columns = ["time"] + columns
+        self._data, self._n = np.empty((self._capacity, len(self.columns))), 0
 
     def observe(self, t, values):
-        self.rows.append([t] + values)
+        if self._n == len(self._data):
+            self._data = np.concatenate([self._data, np.empty_like(self._data)])
+        row = self._data[self._n]
+        row[0] = t
+        row[1:] = values
+        self._n += 1
+
+    @property
+    def rows(self) -> np.ndarray:
+        """The samples so far, one row each: time, then the columns."""
+        return self._data[:self._n]
 
     def table(self) -> dict:
-        data = np.array(self.rows, dtype=float).reshape(-1, len(self.columns))
+        data = self.rows
         return {name: data[:, i] for i, name in enumerate(self.columns)}
 
 

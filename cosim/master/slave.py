@@ -2,10 +2,13 @@
 parsed once, its lifecycle, fast Real buffers, and the FMU's own error messages."""
 from __future__ import annotations
 
-import atexit
 import ctypes
 import difflib
+import functools
+import hashlib
+import os
 import shutil
+import tempfile
 from pathlib import Path
 
 from fmpy import extract, read_model_description
@@ -19,16 +22,51 @@ _UNZIPPED: dict[tuple, str] = {}
 
 
 def _unzipped(path: Path) -> str:
-    """One extraction per FMU file and process, kept until exit: the shared library of a
-    pythonfmu FMU must never be unloaded (dlclose corrupts the embedded interpreter's heap:
-    PythonFMU #213/#228, FMPy #147), so its instances reuse the one loaded copy."""
+    """One extraction per FMU content, shared by every process of this user and kept: the
+    shared library of a pythonfmu FMU must never be unloaded (dlclose corrupts the embedded
+    interpreter's heap: PythonFMU #213/#228, FMPy #147), so its instances reuse the one loaded
+    copy, and a folder per process would be left behind by every killed worker. The folder is
+    named by the file's sha256 and appears whole (extracted beside it, then renamed)."""
     st = path.stat()
     key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
     if key not in _UNZIPPED:
-        if not _UNZIPPED:
-            atexit.register(lambda: [shutil.rmtree(d, ignore_errors=True) for d in _UNZIPPED.values()])
-        _UNZIPPED[key] = extract(str(path))
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()[:20]
+        root = Path(tempfile.gettempdir()) / f"nms-cosim-{os.getuid() if hasattr(os, 'getuid') else 'user'}" / "fmus"
+        target = root / f"{path.stem}-{digest}"
+        if not target.is_dir():
+            root.mkdir(parents=True, exist_ok=True)
+            for left in root.glob(".*.partial"):           # of a process killed while extracting
+                pid = left.name.rsplit(".", 2)[-2]
+                if pid.isdigit() and not _alive(int(pid)):
+                    shutil.rmtree(left, ignore_errors=True)
+            partial = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=f".{os.getpid()}.partial", dir=root))
+            try:
+                extract(str(path), unzipdir=str(partial))
+                os.rename(partial, target)
+            except OSError:
+                if not target.is_dir():        # not another process that won the race
+                    raise
+            finally:
+                shutil.rmtree(partial, ignore_errors=True)
+        _UNZIPPED[key] = str(target)
     return _UNZIPPED[key]
+
+
+@functools.lru_cache(maxsize=64)
+def _model_description(path: str, mtime_ns: int, size: int):
+    """Parsed once per version of an FMU file and process: the checks before a study and every
+    run read the same few model descriptions (the caller must not modify it)."""
+    return read_model_description(path, validate=False)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        pass
+    return True
 
 
 def _route_log(env, instance, status, category, message):
@@ -54,7 +92,8 @@ class Slave:
             raise UserError(where, f"{name}.fmu", f"FMU not found: {fmu_path}",
                             "run 'cosim build' or give the right path")
         try:
-            md = read_model_description(str(fmu_path), validate=False)
+            st = fmu_path.stat()
+            md = _model_description(str(fmu_path.resolve()), st.st_mtime_ns, st.st_size)
         except Exception as err:  # fmpy raises several types for broken archives
             raise UserError(where, f"{name}.fmu", f"cannot read {fmu_path}: {err}",
                             "give an FMI 2.0 co-simulation FMU") from None
@@ -87,14 +126,19 @@ class Slave:
     def check_start_values(self, values: dict, where: str):
         """Every start value names a parameter or input of this FMU and fits its type."""
         for name, value in values.items():
-            v = self.variable(name, ("parameter", "input"), where, f"{self.name}.{name}")
-            number = isinstance(value, (int, float)) and not isinstance(value, bool)
-            ok = {"Real": number, "Integer": number and isinstance(value, int),
-                  "Enumeration": number and isinstance(value, int), "Boolean": isinstance(value, bool),
-                  "String": isinstance(value, str)}.get(v.type, True)
-            if not ok:
-                raise UserError(where, f"{self.name}.{name}", f"{value!r} is not a {v.type}",
-                                f"give a {v.type} value (FMU variable of {self.path.name})")
+            self.check_value(name, value, where, f"{self.name}.{name}")
+
+    def check_value(self, name: str, value, where: str, field: str):
+        """One start value: a parameter or input of this FMU, of its type."""
+        v = self.variable(name, ("parameter", "input"), where, field)
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        ok = {"Real": number, "Integer": number and isinstance(value, int),
+              "Enumeration": number and isinstance(value, int), "Boolean": isinstance(value, bool),
+              "String": isinstance(value, str)}.get(v.type, True)
+        if not ok:
+            raise UserError(where, field, f"{value!r} is not a {v.type}",
+                            f"give a {v.type} value (FMU variable of {self.path.name})")
+
 
     def parameter_values(self, start_values: dict) -> dict:
         """Every parameter of the FMU with the value a run uses: its start value from the model

@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import atexit
 import hashlib
-import json
 import math
+import os
 import shutil
 import tempfile
 import zipfile
@@ -41,6 +41,7 @@ from .algorithm import FixedStepAlgorithm
 from .errors import UserError
 from .execution import Execution
 from .observers import CsvRecorder
+from .outputs import OutputFolder, usable_folder, write_json
 from .slave import Slave
 from .system import Connection, Instance, Port, SystemStructure
 
@@ -405,27 +406,25 @@ def simulate(path, out, stop_time=None, step=None, output_interval=None, observe
     out/summary.json. Returns the summary."""
     model = read_ssp(path)
     stop, h, interval = numerics(model, stop_time, step, output_interval)
-    out = Path(out)
-    execution = Execution(model.system, FixedStepAlgorithm(h), interval,
-                          observers=[CsvRecorder(out / "results.csv"), *observers])
-    out.mkdir(parents=True, exist_ok=True)
+    execution = Execution(model.system, FixedStepAlgorithm(h), interval, observers=list(observers))
     summary = {"ssp": str(model.file), "sha256": sha256(model.file), "name": model.name, "status": "running",
                "stop_time": stop, "step": h, "output_interval": interval,
                "instances": {n: str(Path(i.fmu).name) for n, i in model.system.instances.items()},
                "start_values": {n: i.start_values for n, i in model.system.instances.items()},
                "ignored_connections": model.ignored_connections}
-    _write_summary(out, summary)
-    result = execution.run(until=stop)
-    summary.update(status=result.status, message=result.message, t_end=result.t_end, steps=result.steps,
-                   wall_seconds=round(result.wall_seconds, 3))
-    if result.status != "ok":
-        summary["partial"] = True
-    _write_summary(out, summary)
+    with OutputFolder(out, "--out", owned=("results.csv", "summary.json")) as folder:
+        execution.observers.insert(0, CsvRecorder(folder.staged("results.csv")))
+        write_json(folder.staged("summary.json"), summary, indent=2)
+        result = execution.run(until=stop)
+        summary.update(status=result.status, message=result.message, t_end=result.t_end, steps=result.steps,
+                       wall_seconds=round(result.wall_seconds, 3))
+        if result.status != "ok":
+            summary["partial"] = True
+        write_json(folder.staged("summary.json"), summary, indent=2)
+        if result.steps or result.status == "ok":
+            folder.commit()
+        summary["written"] = folder.committed
     return summary
-
-
-def _write_summary(out: Path, summary: dict):
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
 
 
 # -- writing --------------------------------------------------------------------------------
@@ -505,11 +504,16 @@ def write_ssp(path, name: str, system: SystemStructure, stop_time: float, step: 
     errors = validate(root)
     if errors:                                   # a defect of this writer, not of the user's input
         raise RuntimeError(f"written SSD is not valid SSP 1.0: {errors[0]}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr(SSD_NAME, etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8"))
-        for src, fmu in sources.items():
-            zf.write(fmu, src)
-    tmp.replace(path)
+    usable_folder(path.parent, "--ssp", "folder for the SSP", field=str(path))
+    if path.is_dir():
+        raise UserError("--ssp", str(path), "is a folder", "give the path of the .ssp file to write")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr(SSD_NAME, etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8"))
+            for src, fmu in sources.items():
+                zf.write(fmu, src)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return path

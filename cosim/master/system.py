@@ -29,6 +29,11 @@ class Instance:
     def port(self, name: str) -> Port:
         return self.ports.get(name) or Port(name)
 
+    def port_of_variable(self, variable: str) -> tuple[str, str]:
+        """(port name, FMU variable) for an FMU variable: its mapped port, else itself."""
+        return next(((port, variable) for port, p in self.ports.items() if p.variable == variable),
+                    (variable, variable))
+
 
 @dataclass(frozen=True)
 class Connection:

@@ -1,5 +1,6 @@
 """The generic master on trivial FMUs: Jacobi exchange with linear transformations,
 manipulators, stepping in pieces, the observer lifecycle, stops, failures and bad input."""
+import numpy as np
 import pytest
 
 from cosim.master import (Connection, Execution, FixedStepAlgorithm, Instance, Manipulator, Observer, Port,
@@ -62,7 +63,7 @@ def test_stepping_in_pieces_equals_one_run(fmus):
     assert ex.simulate_until(0.4).status == "ok"
     assert ex.simulate_until(1.0).steps == 100
     ex.terminate()
-    assert pieces.rows == whole.rows
+    assert np.array_equal(pieces.rows, whole.rows)
 
 
 class Lifecycle(Observer):

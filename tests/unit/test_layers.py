@@ -6,7 +6,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 # lower number = lower layer; a module may import only from its own layer or lower ones
-LAYERS = {"nms_models": 0, "cosim.resources": 0, "cosim.master": 1, "cosim.nms": 2, "cosim.studies": 3, "cosim.cli": 4, "cosim.__main__": 4}
+LAYERS = {"nms_models": 0, "cosim.resources": 0, "cosim.interrupt": 0, "cosim.master": 1, "cosim.nms": 2, "cosim.studies": 3, "cosim.cli": 4, "cosim.__main__": 4}
 
 
 def modules() -> dict:
@@ -82,7 +82,8 @@ def test_imports_only_point_down_the_layers():
 def test_the_master_knows_nothing_of_drivers_roads_or_studies():
     g = graph()
     master = {m: t for m, t in g.items() if m.startswith("cosim.master")}
-    assert master and all(t.startswith("cosim.master") for ts in master.values() for t in ts)
+    generic = ("cosim.master", "cosim.interrupt")       # signal handling is no driver business either
+    assert master and all(t.startswith(generic) for ts in master.values() for t in ts)
 
 
 def test_the_import_reader_sees_relative_and_function_level_imports():
