@@ -1,48 +1,79 @@
 """cosim command line: build | list | run | sweep | optimize | report | export | simulate.
 
 The top layer: it reads arguments and calls down into the studies (sweep, optimize, report,
-normalised costs), the NMS set-up (scenarios, one run) and the FMU build. Exit 0 only for
-status ok; bad input: one line on stderr."""
+normalised costs), the NMS set-up (scenarios, one run) and the FMU build.
+
+Exit codes: 0 ok, 2 bad input (one line on stderr naming the file or flag, the field and the
+fix, nothing run, no earlier output touched), 3 uncontrollable, 4 failed, 128 + N for signal N
+(130 SIGINT, 143 SIGTERM: results so far kept, marked interrupted)."""
 from __future__ import annotations
 
 import argparse
-import json
+import os
 import sys
 from pathlib import Path
 
-from . import resources
-from .master import UserError
+from . import interrupt, resources        # both light: the master, numpy and fmpy come after the handlers
 
 STATUS_EXIT = {"ok": 0, "uncontrollable": 3, "failed": 4}
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors on one line, like every other bad input."""
+
+    def error(self, message):
+        self.exit(2, f"cosim: error: {self.prog}: {message} (fix: see '{self.prog} --help')\n")
+
+
+MAX_WORKERS_PER_CORE = 8          # beyond this, processes only compete for the cores
+
+
+def _workers(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    limit = MAX_WORKERS_PER_CORE * (os.cpu_count() or 1)
+    if not 1 <= value <= limit:
+        raise argparse.ArgumentTypeError(f"must be from 1 to {limit} ({MAX_WORKERS_PER_CORE} per core), got {value}")
+    return value
+
+
+def _folder(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("is empty")
+    return text
+
+
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="cosim", description="NMS driver co-simulation")
+    parser = _Parser(prog="cosim", description="NMS driver co-simulation")
     sub = parser.add_subparsers(dest="command", required=True)
     b = sub.add_parser("build", help="build the three FMUs")
     b.add_argument("--out", default=None, help=f"FMU directory (default: {resources.fmu_dir_rule()})")
     sub.add_parser("list", help="list the scenarios")
     r = sub.add_parser("run", help="run one scenario")
     r.add_argument("scenario", help="scenario name (cosim list) or TOML file")
-    r.add_argument("--out", default=None, help="output directory (default results/SCENARIO)")
+    r.add_argument("--out", type=_folder, default=None, help="output directory (default results/SCENARIO)")
     r.add_argument("--step", type=float, default=None, help="macro step [s]")
     r.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE")
     r.add_argument("--vehicle", default=None, help="TOML mapping of your own vehicle FMU")
     r.add_argument("--fmus", default=None, help=f"directory of the built FMUs (default: {resources.fmu_dir_rule()})")
     r.add_argument("--output-interval", type=float, default=None, help="recording interval [s]")
     r.add_argument("--no-plots", action="store_true")
+    r.add_argument("--allow-large", action="store_true",
+                   help="run even beyond the size limits that refuse an absurd run before it starts")
     for name, help_ in (("sweep", "run a sweep file (e.g. sweeps/table6.toml)"),
                         ("optimize", "run an optimisation file (e.g. optimizations/driver.toml)")):
         c = sub.add_parser(name, help=help_)
         c.add_argument("file")
-        c.add_argument("--out", required=True, help="output directory")
+        c.add_argument("--out", type=_folder, required=True, help="output directory")
         _batch_options(c)
     rp = sub.add_parser("report", help="reproduce chapters 5-7 beside the thesis (HTML + Markdown)")
-    rp.add_argument("--out", default="report", help="output directory (default report/)")
+    rp.add_argument("--out", type=_folder, default="report", help="output directory (default report/)")
     _batch_options(rp)
     ex = sub.add_parser("export", help="write a scenario as an SSP 1.0 archive")
     ex.add_argument("scenario", help="scenario name (cosim list) or TOML file")
-    ex.add_argument("--ssp", required=True, help="the .ssp file to write")
+    ex.add_argument("--ssp", type=_folder, required=True, help="the .ssp file to write")
     ex.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE")
     ex.add_argument("--fmus", default=None, help="directory of the built FMUs (default: as for cosim run)")
     ex.add_argument("--step", type=float, default=None, help="macro step [s] (into the default experiment)")
@@ -52,8 +83,19 @@ def main(argv=None) -> int:
     sm.add_argument("--stop-time", type=float, default=None, help="[s] (default: the SSD's DefaultExperiment)")
     sm.add_argument("--step", type=float, default=None, help="macro step [s] (default: the SSD's annotation)")
     sm.add_argument("--output-interval", type=float, default=None, help="recording interval [s]")
-    sm.add_argument("--out", default=None, help="output directory (default results/NAME-OF-THE-SSP)")
+    sm.add_argument("--out", type=_folder, default=None, help="output directory (default results/NAME-OF-THE-SSP)")
     args = parser.parse_args(argv)
+    with interrupt.handled():
+        try:
+            return _checked(args)
+        except interrupt.Interrupted as sig:
+            print(f"cosim: interrupted by {sig.name}: stopped; every finished run is kept in the run cache "
+                  "and no earlier output was replaced", file=sys.stderr)
+            return sig.exit_code
+
+
+def _checked(args) -> int:
+    from .master import UserError             # imported under the handlers: Ctrl-C here is clean too
     try:
         return _dispatch(args)
     except UserError as err:
@@ -63,7 +105,7 @@ def main(argv=None) -> int:
 
 def _batch_options(p):
     p.add_argument("--fmus", default=None, help=f"directory of the built FMUs (default: {resources.fmu_dir_rule()})")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--workers", type=_workers, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address (e.g. tcp://host:8786)")
     p.add_argument("--cache", default=None, help=f"run cache directory (default: {resources.cache_dir_rule()})")
     p.add_argument("--no-progress", action="store_true")
@@ -77,6 +119,7 @@ def _batch(args):
 
 
 def _dispatch(args) -> int:
+    from .master.outputs import OutputFolder, dumps
     if args.command == "build":
         sys.path.insert(0, str(resources.ROOT))      # build_fmus.py beside cosim/ (clone or site-packages)
         import build_fmus
@@ -87,56 +130,82 @@ def _dispatch(args) -> int:
         from .master import ssp
         out = Path(args.out) if args.out else Path("results") / Path(args.ssp).stem
         summary = ssp.simulate(args.ssp, out, args.stop_time, args.step, args.output_interval)
-        print(json.dumps({k: summary[k] for k in ("ssp", "status", "stop_time", "step", "steps", "wall_seconds")}
+        print(dumps({k: summary[k] for k in ("ssp", "status", "stop_time", "step", "steps", "wall_seconds")}
                          | {"out": str(out)}, indent=1))
-        if summary["status"] != "ok":
-            print(f"cosim: {summary['status']}: {summary.get('message', '')} (partial results in {out})",
-                  file=sys.stderr)
-        return STATUS_EXIT.get(summary["status"], 4)
+        return _outcome(summary, out)
     from .nms import scenario as scenarios
     if args.command == "list":
-        for name, thesis, description in scenarios.list_scenarios():
+        found, problems = scenarios.list_scenarios()
+        for name, thesis, description in found:
             print(f"{name:28s} {thesis:14s} {description}")
-        return 0
+        for err in problems:
+            print(f"cosim: error: {err}", file=sys.stderr)
+        return 2 if problems else 0
     if args.command in ("sweep", "optimize"):
         import importlib
         import time
         module = importlib.import_module(f".studies.{args.command}", __package__)   # load, run, write
         spec = module.load(args.file)
         t0 = time.perf_counter()
-        with _batch(args) as batch:
-            results = module.run(spec, batch)
-            stats = (batch.computed, batch.cached)
-        module.write(spec, results, Path(args.out))
+        with _batch(args) as batch, OutputFolder(args.out, "--out", owned=module.OUTPUT_FILES) as folder:
+            results = module.run(spec, batch)          # checks every run before the first starts
+            module.write(spec, results, folder.staging)
+            folder.commit()
+            stats = (batch.computed, batch.cached, batch.uncached)
         print(f"{spec.name}: {len(results)} {'cells' if args.command == 'sweep' else 'optima'}, {stats[0]} runs "
               f"computed, {stats[1]} from the cache, {time.perf_counter() - t0:.1f} s -> {args.out}")
+        _warn_uncached(stats[2])
         return 0
     from .nms import run
     if args.command == "report":
         from .studies.report import build
-        with _batch(args) as batch:
-            r = build.build(Path(args.out), Path(args.fmus) if args.fmus else run.DEFAULT_FMU_DIR, batch)
+        with _batch(args) as batch, OutputFolder(args.out, "--out", owned=build.OUTPUT_FILES) as folder:
+            r = build.build(folder.staging, Path(args.fmus) if args.fmus else run.DEFAULT_FMU_DIR, batch)
+            folder.commit()
+            uncached = batch.uncached
         counts = {v: sum(1 for _, x, _ in r["verdicts"] if x == v) for v in ("holds", "does not hold", "not comparable")}
         print(f"report: {args.out}/index.html in {r['wall']:.0f} s; claims {counts}; Table 6 {r['counts']}")
+        _warn_uncached(uncached)
         return 0
     sc = scenarios.load(args.scenario)
     scenarios.apply_overrides(sc, args.set)
-    scenarios.set_numerics(sc, step=args.step, output_interval=args.output_interval)
+    scenarios.set_numerics(sc, step=args.step, output_interval=args.output_interval,
+                           allow_large=getattr(args, "allow_large", False))
     if args.command == "export":
         from .nms.ssp_export import export
         info = export(sc, Path(args.ssp), Path(args.fmus) if args.fmus else run.DEFAULT_FMU_DIR)
-        print(json.dumps(info, indent=1))
+        print(dumps(info, indent=1))
         return 0
     out = Path(args.out) if args.out else Path("results") / sc.name
     fmu_dir = Path(args.fmus) if args.fmus else run.DEFAULT_FMU_DIR
-    summary = run.run(sc, out, fmu_dir=fmu_dir, vehicle_file=args.vehicle, plots=not args.no_plots)
-    if sc.costs.reference and summary["status"] == "ok" and args.vehicle is None:
+    costs = None
+    if sc.costs.reference and args.vehicle is None:
         from .studies.runs import normalised_costs
-        summary["metrics"].update(normalised_costs(summary["metrics"], sc.costs.reference, sc.numerics.step, fmu_dir))
-        run.write_summary(out, summary)
-    print(json.dumps({"scenario": summary["scenario"], "status": summary["status"],
+        costs = lambda summary: normalised_costs(summary["metrics"], sc.costs.reference, sc.numerics.step, fmu_dir)
+    summary = run.run(sc, out, fmu_dir=fmu_dir, vehicle_file=args.vehicle, plots=not args.no_plots,
+                      extra_metrics=costs)
+    print(dumps({"scenario": summary["scenario"], "status": summary["status"],
                       "out": str(out), **summary["metrics"]}, indent=1))
+    return _outcome(summary, out)
+
+
+def _warn_uncached(n: int):
+    if n:
+        print(f"cosim: warning: {n} results could not be written to the run cache (full or read-only?); "
+              "they are in the output but will be computed again next time", file=sys.stderr)
+
+
+def _outcome(summary: dict, out: Path) -> int:
+    """The exit code of one run, and for anything but ok one line on what happened and where
+    its results are."""
+    where = f"(partial results in {out})" if summary["written"] else \
+        f"(nothing to show: the earlier results in {out}, if any, are left as they were)"
+    if interrupt.STATE.pending is not None:
+        sig = interrupt.Interrupted(interrupt.STATE.pending)
+        done = "after the run was complete" if summary["status"] == "ok" else f"at t = {summary.get('t_end', 0):.3f} s"
+        where = where.replace("partial ", "") if summary["status"] == "ok" else where
+        print(f"cosim: interrupted by {sig.name} {done} {where}", file=sys.stderr)
+        return sig.exit_code
     if summary["status"] != "ok":
-        print(f"cosim: {summary['status']}: {summary.get('message', '')} (partial results in {out})",
-              file=sys.stderr)
+        print(f"cosim: {summary['status']}: {summary.get('message', '')} {where}", file=sys.stderr)
     return STATUS_EXIT.get(summary["status"], 4)

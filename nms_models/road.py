@@ -107,18 +107,48 @@ def straight(length=2000.0, spacing=1.0):
     return Road(x, np.zeros_like(x)), []
 
 
+def read_csv_points(path):
+    """(x, y) arrays of a road CSV: a header with columns x and y (m, others ignored), one
+    finite number per cell, x strictly increasing (roads are functions of x: the costs and the
+    controllability watch measure Y against the road at the vehicle's X). ValueError naming the
+    line otherwise."""
+    import csv
+    import io
+    try:
+        text = open(path, "rb").read().decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise ValueError("is not UTF-8 text") from None
+    rows = [r for r in csv.reader(io.StringIO(text)) if any(cell.strip() for cell in r)]
+    if not rows:
+        raise ValueError("is empty: it needs a header x,y and at least two rows")
+    header = [h.strip() for h in rows[0]]
+    if "x" not in header or "y" not in header:
+        raise ValueError(f"line 1: the header {','.join(header)!r} lacks the columns x and y")
+    ix, iy = header.index("x"), header.index("y")
+    xs, ys = [], []
+    for line, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise ValueError(f"line {line}: {len(row)} cells where the header has {len(header)}")
+        try:
+            x, y = float(row[ix]), float(row[iy])
+        except ValueError:
+            raise ValueError(f"line {line}: {row[ix].strip()!r}, {row[iy].strip()!r} is not a pair of numbers") from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ValueError(f"line {line}: x and y must be finite, got {x}, {y}")
+        if xs and x <= xs[-1]:
+            raise ValueError(f"line {line}: x = {x:g} after x = {xs[-1]:g}: x must increase along the road")
+        xs.append(x)
+        ys.append(y)
+    if len(xs) < 2:
+        raise ValueError(f"has {len(xs)} point(s): a road needs at least two")
+    return np.array(xs), np.array(ys)
+
+
 def from_csv(path):
     """User road: CSV with header x,y (m), resampled to SPACING along arc length (cubic)."""
     from scipy.interpolate import CubicSpline
-    data = np.genfromtxt(path, delimiter=",", names=True)
-    if data.dtype.names is None or not {"x", "y"} <= set(data.dtype.names):
-        raise ValueError(f"{path}: road CSV needs a header with columns 'x' and 'y'")
-    x, y = np.atleast_1d(data["x"]), np.atleast_1d(data["y"])
-    if len(x) < 2 or not np.all(np.isfinite(x)) or not np.all(np.isfinite(y)):
-        raise ValueError(f"{path}: road CSV needs at least two finite (x, y) rows")
+    x, y = read_csv_points(path)
     s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
-    if np.any(np.diff(s) <= 0):
-        raise ValueError(f"{path}: road points must be distinct and in driving order")
     if len(x) < 4:
         sx = np.arange(0.0, s[-1], SPACING)
         return Road(np.interp(sx, s, x), np.interp(sx, s, y)), []

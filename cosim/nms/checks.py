@@ -9,11 +9,33 @@ from pathlib import Path
 from ..master import UserError
 
 
-def read_toml(path: Path, what: str) -> dict:
-    if not path.is_file():
-        raise UserError(str(path), what, "file not found", "give an existing file or a name from 'cosim list'")
+def read_text(path: Path, what: str, fix: str = "give an existing file or a name from 'cosim list'") -> str:
+    """A user's text file as str: UTF-8 (a BOM is accepted), anything else refused in one line."""
+    path = Path(path)
+    if path.is_dir():
+        raise UserError(str(path), what, "is a folder, not a file", fix)
     try:
-        return tomllib.loads(path.read_text())
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise UserError(str(path), what, "file not found", fix) from None
+    except OSError as err:
+        raise UserError(str(path), what, f"cannot read it: {err.strerror}", "check the path and its permissions") from None
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise UserError(str(path), what, "is UTF-16 text", "save it as UTF-8")
+    if b"\x00" in raw:
+        raise UserError(str(path), what, "is a binary file, not text", "give a UTF-8 text file")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        line = raw[:err.start].count(b"\n") + 1
+        raise UserError(str(path), what, f"is not UTF-8 text (line {line}, byte {err.start})",
+                        "save it as UTF-8") from None
+
+
+def read_toml(path: Path, what: str) -> dict:
+    text = read_text(path, what)
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise UserError(str(path), "TOML", f"malformed: {err}", "fix the TOML syntax") from None
 

@@ -19,12 +19,17 @@ Every problem is a UserError naming the file (or --set), the field and the fix.
 """
 from __future__ import annotations
 
+import difflib
 import math
+import re
 import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from nms_models.driver import CHOICES
 from nms_models.lti import MAX_STEP
+from nms_models.road import NAMED_ROADS, read_csv_points
+from nms_models.vehicle import TYRE_MODELS
 
 from .. import resources
 from ..master import UserError
@@ -42,6 +47,17 @@ POSITIVE = {"vx", "m", "Iz", "a", "b", "J_s", "m_r", "r_swr", "i_sw", "e", "J_ar
             "f_act", "f_butterworth", "tau_visual", "n_visual_stages", "K_cont", "beta_act"}
 NON_NEGATIVE = {"b_sw", "k_s", "b_s", "b_r", "K_assist", "C_f", "C_r", "u_cc", "u_spin", "T_prev",
                 "tau_spin", "tau_gto", "tau_corr", "B_cont", "pac_D", "vehicle_width"}
+UNIT_INTERVAL = {"u_cc"}                               # levels from 0 (relaxed) to 1 (full)
+ALLOWED = {("driver", k): allowed for k, (_, allowed, _) in CHOICES.items() if allowed} | \
+    {("vehicle", "tyre_model"): TYRE_MODELS}             # the String choices of our FMUs
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}")   # a scenario name is a folder name: results/NAME
+
+# The size of a run, estimated before it starts (estimate()); beyond these it is refused unless
+# the user says --allow-large. 1e7 steps are about an hour at the measured speed; below 1 us a
+# step is far outside anything validated, and the driver's delay lines hold delay / step samples.
+MAX_STEPS, MIN_STEP = 1e7, 1e-6
+MAX_MEMORY, MAX_DISK = 2 * 2 ** 30, 4 * 2 ** 30      # bytes: recorded series in memory, results.csv
+COLUMNS_ESTIMATE, CSV_BYTES_PER_VALUE = 40, 13       # our FMUs record 27 columns; room for a swapped vehicle
 
 
 @dataclass
@@ -60,12 +76,14 @@ class Experiment:
 class ParameterValues:
     values: dict = field(default_factory=lambda: {k: {} for k in INSTANCES})
     internal_model_copy: str = "adapted"      # "adapted": the driver knows the plant values set (D8)
+    origin: dict = field(default_factory=dict)    # (instance, name) -> the file or --set that set it
 
 
 @dataclass
 class Numerics:
     step: float = DEFAULT_STEP
     output_interval: float = 0.01
+    allow_large: bool = False                 # --allow-large: run beyond the size limits
     # The coupling is fixed: recorded in every summary so that a result says how it was made.
     algorithm: str = "fixed-step Jacobi"
     input_extrapolation: str = "linear from the last two samples, inside each FMU (interpretation H1)"
@@ -85,6 +103,7 @@ class Scenario:
     numerics: Numerics
     costs: CostSettings
     overrides: list = field(default_factory=list)
+    origin: dict = field(default_factory=dict)     # [scenario] key -> the file or flag that set it
 
     @property
     def name(self) -> str:
@@ -145,7 +164,7 @@ def load(name_or_path: str) -> Scenario:
     if not isinstance(inputs, list):
         raise UserError(where, "input", "must be an array of tables", "write [[input]] entries")
     sc.experiment.inputs = [_check_input(entry, where, f"input[{i}]") for i, entry in enumerate(inputs)]
-    check_numerics(sc, where, "scenario")
+    check_numerics(sc)
     return sc
 
 
@@ -155,6 +174,12 @@ def set_scenario_key(sc: Scenario, key: str, value, where: str, fieldname: str, 
         unknown_key(where, fieldname, key, SCENARIO_KEYS)
     part, typ = SCENARIO_KEYS[key]
     value = check_type(value, typ, where, fieldname)
+    if key == "name" and not NAME.fullmatch(value):
+        raise UserError(where, fieldname, f"{value!r} is not a plain name (it names the folder results/NAME)",
+                        "use letters, digits, _ . + - only, starting with a letter or digit")
+    if key == "reference" and not resolve(value).is_file():
+        raise UserError(where, fieldname, f"no scenario '{value}' to normalise the costs by",
+                        "name a scenario from 'cosim list' or a TOML path")
     if key == "duration" and not value > 0:
         raise UserError(where, fieldname, f"must be > 0 s, got {value}", "give a positive duration")
     if key in ("step", "output_interval", "amplitude_window") and not value > 0:
@@ -166,16 +191,36 @@ def set_scenario_key(sc: Scenario, key: str, value, where: str, fieldname: str, 
                                                or not isinstance(value, str) and not 0 <= value <= 1):
         raise UserError(where, fieldname, f"{value!r} is neither 'measured' nor a number in [0, 1]",
                         "write \"measured\" or a fraction such as 1.0")
-    if key == "road" and value not in ("iso3888_1", "straight"):
-        road_path = (base / value).resolve()
-        if not road_path.is_file():
-            raise UserError(where, fieldname, f"road file not found: {road_path}",
-                            "give iso3888_1, straight or an x,y CSV path relative to the scenario")
-        value = str(road_path)
+    if key == "road":
+        value = check_road(value, base, where, fieldname)
     setattr(getattr(sc, part), key, value)
+    sc.origin[key] = where
 
 
-def set_parameter(sc: Scenario, inst: str, key: str, value, where: str, fieldname: str):
+def check_road(value: str, base: Path, where: str, fieldname: str) -> str:
+    """A named road, or the path of a readable x,y CSV (relative to base) made absolute."""
+    if value in NAMED_ROADS:
+        return value
+    road_path = (base / value).resolve()
+    fix = f"give {', '.join(NAMED_ROADS)} or an x,y CSV path relative to the scenario (docs/scenarios.md)"
+    if not road_path.is_file():
+        raise UserError(where, fieldname, f"road file not found: {road_path}", fix)
+    try:
+        read_csv_points(road_path)
+    except (ValueError, OSError) as err:
+        raise UserError(where, fieldname, f"road file {road_path} {err}", "write a CSV with header x,y and "
+                        "one row per point, x increasing (docs/scenarios.md)") from None
+    return str(road_path)
+
+
+def set_parameter(sc: Scenario, inst: str, key: str, value, where: str, fieldname: str, base: Path | None = None):
+    if inst == "driver" and key == "road" and isinstance(value, str):
+        value = check_road(value, base or sc.file.parent, where, fieldname)
+    allowed = ALLOWED.get((inst, key))
+    if allowed and isinstance(value, str) and value not in allowed:
+        close = difflib.get_close_matches(value, allowed, n=1)
+        raise UserError(where, fieldname, f"{value!r} is not one of {', '.join(allowed)}",
+                        f"did you mean '{close[0]}'?" if close else f"use one of {', '.join(allowed)}")
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         value = float(value)
         if not math.isfinite(value):
@@ -184,10 +229,13 @@ def set_parameter(sc: Scenario, inst: str, key: str, value, where: str, fieldnam
             raise UserError(where, fieldname, f"must be > 0, got {value:g}", "give a physical, positive value")
         if key in NON_NEGATIVE and value < 0:
             raise UserError(where, fieldname, f"must be >= 0, got {value:g}", "give a non-negative value")
+        if key in UNIT_INTERVAL and not 0 <= value <= 1:
+            raise UserError(where, fieldname, f"must be in [0, 1], got {value:g}", "give a level from 0 to 1")
     elif not isinstance(value, (str, bool)):
         raise UserError(where, fieldname, f"expected a number, boolean or string, got {value!r}",
                         "give a scalar value")
     sc.parameters.values[inst][key] = value
+    sc.parameters.origin[(inst, key)] = where
 
 
 def _check_input(entry, where, fieldname):
@@ -223,14 +271,22 @@ def _check_input(entry, where, fieldname):
     for key in ("duration", "edge", "frequency"):
         if key in fields and fields[key] <= 0:
             raise UserError(where, f"{fieldname}.{key}", f"must be > 0, got {fields[key]}", "give a positive value")
-    if shape == "table" and (len(fields["time"]) != len(fields["value"]) or len(fields["time"]) < 2):
-        raise UserError(where, f"{fieldname}.time", "time and value need the same length >= 2", "fix the table")
+    if shape == "table":
+        for key in ("time", "value"):
+            for j, x in enumerate(fields[key]):
+                check_type(x, float, where, f"{fieldname}.{key}[{j}]")
+        if len(fields["time"]) != len(fields["value"]) or len(fields["time"]) < 2:
+            raise UserError(where, f"{fieldname}.time", "time and value need the same length >= 2", "fix the table")
+        if any(b <= a for a, b in zip(fields["time"], fields["time"][1:])):
+            raise UserError(where, f"{fieldname}.time", "must increase strictly", "list the times in increasing order")
     return {"target": target, "path": path, "shape": shape, "fields": fields}
 
 
 def apply_overrides(sc: Scenario, sets: list[str]):
     """--set INSTANCE.PARAM=VALUE or scenario.KEY=VALUE (VALUE as a TOML literal, else a string)."""
     for item in sets:
+        if not isinstance(item, str):
+            raise UserError("--set", repr(item), "expected INSTANCE.PARAM=VALUE as text", 'e.g. "driver.u_cc=0.5"')
         lhs, eq, rhs = item.partition("=")
         inst, _, key = lhs.strip().partition(".")
         if not eq or inst not in (*INSTANCES, "scenario") or not key:
@@ -245,43 +301,88 @@ def apply_overrides(sc: Scenario, sets: list[str]):
                 unknown_key("--set", lhs.strip(), key, set(SCENARIO_KEYS) - {"name"})
             set_scenario_key(sc, key, value, "--set", lhs.strip(), base=Path.cwd())
         else:
-            set_parameter(sc, inst, key, value, "--set", lhs.strip())
+            set_parameter(sc, inst, key, value, "--set", lhs.strip(), base=Path.cwd())
         sc.overrides.append(item)
-    check_numerics(sc, "--set", "scenario")
+    check_numerics(sc)
 
 
-def set_numerics(sc: Scenario, step: float | None = None, output_interval: float | None = None):
-    """--step and --output-interval of the command line, checked like the file's values."""
+def set_numerics(sc: Scenario, step: float | None = None, output_interval: float | None = None,
+                 allow_large: bool = False):
+    """--step, --output-interval and --allow-large of the command line, checked like the file's
+    values; then the size of the run (check_size)."""
+    sc.numerics.allow_large = allow_large
     if step is not None:
         set_scenario_key(sc, "step", step, "--step", "step", Path.cwd())
     if output_interval is not None:
         set_scenario_key(sc, "output_interval", output_interval, "--output-interval", "output_interval", Path.cwd())
-    if step is not None or output_interval is not None:
-        check_numerics(sc, "--step" if step is not None else "--output-interval", "")
-    else:
-        check_numerics(sc, str(sc.file), "scenario")
+    check_numerics(sc)
+    check_size(sc)
 
 
-def check_numerics(sc: Scenario, where: str, prefix: str):
-    """The step within the stable limit, the output interval no shorter than the step; fields
-    named prefix.step and prefix.output_interval (or bare with no prefix)."""
+def estimate(sc: Scenario) -> dict:
+    """The size of a run before it starts: macro steps, recorded rows, bytes in memory (the
+    recorded series) and on disk (results.csv)."""
+    n, d = sc.numerics, sc.experiment.duration
+    steps, rows = d / n.step, d / n.output_interval + 1
+    return {"steps": steps, "rows": int(min(rows, 2 ** 62)), "memory_bytes": rows * COLUMNS_ESTIMATE * 8,
+            "disk_bytes": rows * COLUMNS_ESTIMATE * CSV_BYTES_PER_VALUE}
+
+
+def check_size(sc: Scenario):
+    """Refuse an absurd run before it starts, with its numbers and the flag that overrides."""
+    if sc.numerics.allow_large:
+        return
+    e, n = estimate(sc), sc.numerics
+    problems = []
+    if n.step < MIN_STEP:
+        problems.append(f"a macro step of {n.step:g} s is below {MIN_STEP:g} s")
+    if e["steps"] > MAX_STEPS:
+        problems.append(f"{e['steps']:.3g} macro steps exceed {MAX_STEPS:.0e}")
+    if e["memory_bytes"] > MAX_MEMORY:
+        problems.append(f"{e['rows']:.3g} rows need about {e['memory_bytes'] / 2 ** 30:.3g} GiB in memory "
+                        f"(limit {MAX_MEMORY / 2 ** 30:g} GiB)")
+    elif e["disk_bytes"] > MAX_DISK:
+        problems.append(f"{e['rows']:.3g} rows need about {e['disk_bytes'] / 2 ** 30:.3g} GiB on disk "
+                        f"(limit {MAX_DISK / 2 ** 30:g} GiB)")
+    if problems:
+        culprit = "step" if n.step < MIN_STEP else "duration"
+        raise UserError(sc.origin.get(culprit, str(sc.file)), f"scenario.{culprit}",
+                        f"run too large: {'; '.join(problems)} (duration {sc.experiment.duration:g} s, "
+                        f"step {n.step:g} s, output interval {n.output_interval:g} s)",
+                        "shorten the duration, lengthen the step or the output interval, "
+                        "or pass --allow-large to cosim run")
+
+
+def check_numerics(sc: Scenario):
+    """The step within the stable limit, the output interval no shorter than the step; a
+    problem blamed on the file or flag that set the value (sc.origin)."""
     n = sc.numerics
-    field = (lambda name: f"{prefix}.{name}") if prefix else (lambda name: name)
+
+    def blame(key):
+        where = sc.origin.get(key, str(sc.file))
+        return where, (key if where in ("--step", "--output-interval") else f"scenario.{key}")
     if n.step > MAX_STABLE_STEP + 1e-12:
-        raise UserError(where, field("step"), f"macro step {n.step:g} s exceeds the largest stable step "
+        raise UserError(*blame("step"), f"macro step {n.step:g} s exceeds the largest stable step "
                         f"{MAX_STABLE_STEP:g} s of this system (interpretation H3, docs/numerics.md)",
                         f"use a step <= {MAX_STABLE_STEP:g} s")
     if n.output_interval < n.step - 1e-12:
-        raise UserError(where, field("output_interval"), f"{n.output_interval:g} s is shorter "
-                        f"than the macro step {n.step:g} s", "give an output interval >= the step")
+        key = "output_interval" if sc.origin.get("output_interval", str(sc.file)) != str(sc.file) else "step"
+        raise UserError(*blame(key), f"output interval {n.output_interval:g} s is shorter than the macro step "
+                        f"{n.step:g} s", "give an output interval >= the step")
 
 
 def list_scenarios():
+    """([(name, thesis, description)], [UserError of an unreadable file]) of scenarios/."""
     if not SCENARIO_DIR.is_dir():
         raise UserError("cosim list", "scenarios", f"no scenario folder at {SCENARIO_DIR}",
                         "reinstall nms-cosim: pip install --force-reinstall a wheel, or pip install -e . in a clone")
-    out = []
+    out, problems = [], []
     for path in sorted(SCENARIO_DIR.glob("*.toml")):
-        head = tomllib.loads(path.read_text()).get("scenario", {})
-        out.append((path.stem, head.get("thesis", ""), head.get("description", "")))
-    return out
+        try:
+            head = read_toml(path, "scenario").get("scenario")
+            if not isinstance(head, dict):
+                raise UserError(str(path), "[scenario]", "missing table", "add a [scenario] table")
+            out.append((path.stem, str(head.get("thesis", "")), str(head.get("description", ""))))
+        except UserError as err:
+            problems.append(err)
+    return out, problems

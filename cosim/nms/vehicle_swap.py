@@ -29,6 +29,8 @@ def load_vehicle_swap(path_str: str) -> Instance:
         if key not in ("fmu", "ports", "parameters"):
             unknown_key(where, f"vehicle.{key}", key, ("fmu", "ports", "parameters"))
     ports = {}
+    if not isinstance(v.get("ports", {}), dict):
+        raise UserError(where, "vehicle.ports", "must be a table", "write [vehicle.ports] with port = \"fmu variable\"")
     for canon, spec in v.get("ports", {}).items():
         fieldname = f"vehicle.ports.{canon}"
         if canon not in VEHICLE_INPUTS + VEHICLE_OUTPUTS:
@@ -52,4 +54,7 @@ def load_vehicle_swap(path_str: str) -> Instance:
     params = v.get("parameters", {})
     if not isinstance(params, dict):
         raise UserError(where, "vehicle.parameters", "must be a table", "write [vehicle.parameters]")
+    for key, value in params.items():
+        if isinstance(value, float) or not isinstance(value, (int, str, bool)):
+            check_type(value, (float, int, str, bool), where, f"vehicle.parameters.{key}")
     return Instance("vehicle", (path.parent / v["fmu"]).resolve(), dict(params), ports, where)

@@ -8,8 +8,9 @@ from ..master import Observer, StopRun
 
 
 class ControllabilityWatch(Observer):
-    """Diverged: non-finite values, or the steering wheel beyond two turns (a 14.7:1 rack
-    reaches its lock at about 1.5 turns), which also catches runs without a road."""
+    """Diverged: the steering wheel beyond two turns (a 14.7:1 rack reaches its lock at about
+    1.5 turns), which also catches runs without a road. Non-finite values never reach an
+    observer: the master stops such a run as failed, naming the FMU (master/execution.py)."""
 
     SW_LIMIT_RAD = 4 * math.pi
 
@@ -21,8 +22,6 @@ class ControllabilityWatch(Observer):
         self.isw = columns.index("steering.sw_angle") if "steering.sw_angle" in columns else None
 
     def observe(self, t, values):
-        if not all(map(math.isfinite, values)):
-            raise StopRun("uncontrollable", f"non-finite values at t = {t:.3f} s")
         if self.isw is not None and abs(values[self.isw]) > self.SW_LIMIT_RAD:
             raise StopRun("uncontrollable", f"steering wheel beyond two turns ({values[self.isw]:+.1f} rad) "
                           f"at t = {t:.3f} s")

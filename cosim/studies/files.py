@@ -16,9 +16,12 @@ def read_study(path: str, head: str, fields: dict) -> tuple[dict, dict]:
     """(head table, {array name: [tables]}) with every key known, present and of its type;
     every [[environment]] must name an existing scenario. `path`: a file, or a shipped study by
     name (table6) or as sweeps/table6.toml / optimizations/driver.toml from any folder."""
-    path = resources.find(str(path), STUDY_FOLDERS[head])
+    path = Path(study_path(path, head))
     where = str(path)
     data = read_toml(Path(path), head)
+    other = next((h for h in STUDY_FOLDERS if h != head and h in data and head not in data), None)
+    if other:
+        raise UserError(where, f"[{other}]", f"this is an {other} file, not a {head} file", f"run it with 'cosim {other}'")
     for table in data:
         if table not in fields:
             raise UserError(where, table, "unknown table", f"use {', '.join(fields)}")
@@ -35,6 +38,21 @@ def read_study(path: str, head: str, fields: dict) -> tuple[dict, dict]:
             raise UserError(where, f"environment[{i}].scenario", f"no scenario '{env['scenario']}'",
                             "name one from 'cosim list' or a TOML path")
     return tables.pop(head)[0], tables
+
+
+def study_path(path, head: str) -> str:
+    """The file a study name or path on the command line refers to."""
+    return str(resources.find(str(path), STUDY_FOLDERS[head]))
+
+
+def blame(where: str, field: str, check):
+    """Run check(); a UserError it raises is re-raised as the study file's own field (the
+    original field and problem kept in the text), so the user knows which line to fix."""
+    try:
+        check()
+    except UserError as err:
+        origin = "" if err.where in ("--set", where) else f"{err.where}: "
+        raise UserError(where, field, f"{origin}{err.field}: {err.problem}", err.fix) from None
 
 
 def _check(entry: dict, fieldname: str, where: str, fields: dict) -> dict:

@@ -14,7 +14,7 @@ uncontrollable costs PENALTY.
 from __future__ import annotations
 
 import csv
-import json
+import math
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -26,13 +26,15 @@ from scipy.optimize import minimize_scalar
 from ..master import UserError
 from ..nms.metrics import normalised
 from ..nms.plots import pyplot
-from .files import literal, read_study
+from ..master.outputs import dumps
+from .files import blame, literal, read_study, study_path
 from .runs import Batch, RunSpec
 
 PENALTY = 1e6
 GRID = 9
 FLAT = 1e-3          # relative spread below which a cost is indifferent
 MOODS = ("P", "MW", "PW", "TOT")
+OUTPUT_FILES = ("optima.csv", "optima.json", "optimum_*.png")
 FIELDS = {"optimize": {"name": str, "description": str, "thesis": str, "base_set": list, "moods": list},
           "environment": {"name": str, "label": str, "scenario": str},
           "parameter": {"name": str, "label": str, "target": str, "bounds": list}}
@@ -47,20 +49,39 @@ class Optimisation:
     moods: list
     environments: list
     parameters: list
+    file: str = "optimisation"       # the file it was read from, for errors
 
 
 def load(path: str) -> Optimisation:
     head, tables = read_study(path, "optimize", FIELDS)
     where = str(path)
+    if not head["moods"]:
+        raise UserError(where, "optimize.moods", "is empty", f"name one or more of {', '.join(MOODS)}")
     for m in head["moods"]:
         if m not in MOODS:
             raise UserError(where, "optimize.moods", f"unknown mood {m!r}", f"use {', '.join(MOODS)}")
     for i, p in enumerate(tables["parameter"]):
         b = p["bounds"]
-        if len(b) != 2 or not all(isinstance(x, (int, float)) for x in b) or not b[0] < b[1]:
+        if len(b) != 2 or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in b) \
+                or not b[0] < b[1] or not all(map(math.isfinite, b)):
             raise UserError(where, f"parameter[{i}].bounds", f"{b!r} is not [lo, hi] with lo < hi", "e.g. [0.0, 1.0]")
     return Optimisation(head["name"], head["description"], head["thesis"], head["base_set"], head["moods"],
-                        tables["environment"], tables["parameter"])
+                        tables["environment"], tables["parameter"], study_path(path, "optimize"))
+
+
+def check(opt: Optimisation, batch: Batch):
+    """Every run the optimisation can ask for, checked before the first starts: each
+    environment, the base overrides, each parameter's target and both ends of its bounds (the
+    range checks are intervals, so the ends stand for every point between)."""
+    env0, base = opt.environments[0]["scenario"], tuple(opt.base_set)
+    blame(opt.file, "optimize.base_set", lambda: batch.check(RunSpec(env0, base)))
+    for i, env in enumerate(opt.environments):
+        blame(opt.file, f"environment[{i}].scenario", lambda: batch.check(RunSpec(env["scenario"], base)))
+    for i, p in enumerate(opt.parameters):
+        batch.check_target(p["target"], opt.file, f"parameter[{i}].target")
+        for x in p["bounds"]:
+            blame(opt.file, f"parameter[{i}].bounds",
+                  lambda: batch.check(RunSpec(env0, base + (f"{p['target']}={literal(float(x))}",))))
 
 
 class Costs:
@@ -113,13 +134,22 @@ def optimise_one(costs: Costs, mood: str) -> dict:
 
 
 def run(opt: Optimisation, batch: Batch) -> list[dict]:
-    """One optimum per (environment, parameter, mood); grids of all pairs go out together."""
+    """One optimum per (environment, parameter, mood); grids of all pairs go out together.
+    Interrupted, the batch is stopped first: the mood threads then end at once instead of
+    waiting for (and submitting) more runs."""
+    check(opt, batch)
     pairs = [Costs(batch, opt, env, par) for env in opt.environments for par in opt.parameters]
     for c in pairs:
         c.prefetch(np.linspace(*c.par["bounds"], GRID))
     jobs = [(c, mood) for c in pairs for mood in opt.moods]
-    with ThreadPoolExecutor(max_workers=max(4, 2 * len(opt.moods))) as pool:
+    pool = ThreadPoolExecutor(max_workers=max(4, 2 * len(opt.moods)))
+    try:
         return list(pool.map(lambda job: optimise_one(*job), jobs))
+    except BaseException:
+        batch.abort()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def write(opt: Optimisation, optima: list[dict], out: Path):
@@ -128,8 +158,8 @@ def write(opt: Optimisation, optima: list[dict], out: Path):
         w = csv.DictWriter(f, fieldnames=["environment", "mood", "parameter", "optimum", "cost"])
         w.writeheader()
         w.writerows(optima)
-    (out / "optima.json").write_text(json.dumps({"optimisation": opt.name, "thesis": opt.thesis,
-                                                 "optima": optima}, indent=1))
+    (out / "optima.json").write_text(dumps({"optimisation": opt.name, "thesis": opt.thesis, "optima": optima},
+                                           indent=1))
     plot_bars(opt, optima, out)
 
 

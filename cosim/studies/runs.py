@@ -6,7 +6,13 @@ overrides, the step, the FMU build (the bytes of the three FMUs) and the source 
 that sets up, runs and measures it (cosim/master, cosim/nms, nms_models). A rerun or a sweep that was
 killed resumes without recomputing anything it finished; a changed cost definition or road
 file is computed anew. Each entry is written atomically (temporary file + rename): a kill
-never leaves half an entry. Simulations are deterministic, so the executor changes no number.
+never leaves half an entry; an entry of the wrong shape is recomputed. Only what a simulation
+decided is cached (ok, uncontrollable, failed), never a run that was interrupted or whose
+worker broke. Simulations are deterministic, so the executor changes no number.
+
+Interruption: the workers ignore SIGINT (the terminal sends it to the whole process group; the
+parent decides), the parent stops them when a study is interrupted (Batch.abort), and a worker
+whose parent died ends itself within a second, so that no worker outlives a killed study.
 """
 from __future__ import annotations
 
@@ -15,15 +21,16 @@ import hashlib
 import json
 import os
 import shutil
-import tempfile
 import threading
+import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 
-from .. import resources
-from ..master import UserError
+from .. import interrupt, resources
+from ..master import Slave, UserError
+from ..master.outputs import dumps, usable_folder
 from ..nms import metrics, run, scenario, wiring
 
 DEFAULT_CACHE = resources.default_cache_dir()      # .cache/runs of a clone (cosim/resources.py)
@@ -74,7 +81,7 @@ def fmu_build_id(fmu_dir: Path) -> str:
 
 def cached_run(spec: RunSpec, fmu_dir: Path, cache_dir: Path = DEFAULT_CACHE) -> dict:
     """One run in this process, through the cache (e.g. a scenario's reference run)."""
-    cache = RunCache(cache_dir)
+    cache = RunCache(cache_dir, "--cache")
     key = spec.key(fmu_build_id(fmu_dir))
     hit = cache.get(key)
     if hit is None:
@@ -84,15 +91,25 @@ def cached_run(spec: RunSpec, fmu_dir: Path, cache_dir: Path = DEFAULT_CACHE) ->
 
 
 def run_one(spec: RunSpec, fmu_dir: str) -> dict:
-    """One simulation, no plots, results.csv in a temporary folder: status, message, metrics."""
-    sc = spec.load()
-    out = Path(tempfile.mkdtemp(prefix="nmsrun_"))
-    try:
-        summary = run.run(sc, out, fmu_dir=Path(fmu_dir), plots=False)
-    finally:
-        shutil.rmtree(out, ignore_errors=True)
+    """One simulation in memory (no files, no plots): status, message, metrics."""
+    summary = run.run(spec.load(), None, fmu_dir=Path(fmu_dir), plots=False)
     return {"status": summary["status"], "message": summary.get("message", ""),
             "metrics": summary["metrics"], "wall_seconds": summary.get("wall_seconds")}
+
+
+CACHEABLE = ("ok", "uncontrollable", "failed")      # what the simulation decided; never "interrupted"
+
+
+def _worker_start(parent: int):
+    """Initialiser of a worker process: SIGINT is the parent's to handle, and the worker ends
+    itself once its parent is gone (reparented: SIGKILL of the parent leaves no orphan)."""
+    interrupt.ignore_in_worker()
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
 def normalised_costs(m: dict, reference: str, step: float, fmu_dir: Path, cache_dir=None) -> dict:
@@ -105,21 +122,38 @@ def normalised_costs(m: dict, reference: str, step: float, fmu_dir: Path, cache_
 
 
 class RunCache:
-    def __init__(self, directory: Path):
-        self.dir = Path(directory)
-        self.dir.mkdir(parents=True, exist_ok=True)
+    """One JSON file per run result, named by its key."""
+
+    def __init__(self, directory: Path, where: str = "--cache"):
+        self.dir = usable_folder(directory, where, "cache folder")
 
     def get(self, key: str) -> dict | None:
+        """The cached result, or None when absent, unreadable or not of a result's shape."""
         path = self.dir / f"{key}.json"
         try:
-            return json.loads(path.read_text())
+            hit = json.loads(path.read_text())
         except (OSError, ValueError):
             return None
+        ok = isinstance(hit, dict) and hit.get("status") in CACHEABLE and isinstance(hit.get("metrics"), dict) \
+            and isinstance(hit.get("message", ""), str)
+        return hit if ok else None
 
-    def put(self, key: str, result: dict):
+    def put(self, key: str, result: dict) -> bool:
+        """Store a result the simulation decided; False (and nothing stored) for any other, or
+        when the cache cannot be written (the result itself stays valid)."""
+        if result.get("status") not in CACHEABLE:
+            return False
+        path = self.dir / f"{key}.json"
         tmp = self.dir / f".{key}.{os.getpid()}.{threading.get_ident()}.tmp"
-        tmp.write_text(json.dumps(result))
-        os.replace(tmp, self.dir / f"{key}.json")
+        try:
+            if path.is_dir():                     # not ours to keep: an entry has this name
+                shutil.rmtree(path)
+            tmp.write_text(dumps(result))
+            os.replace(tmp, path)
+        except OSError:
+            tmp.unlink(missing_ok=True)
+            return False
+        return True
 
 
 class Batch:
@@ -134,24 +168,52 @@ class Batch:
                  scheduler: str | None = None, progress: bool = True):
         self.fmu_dir = str(Path(fmu_dir).resolve())
         self.build = fmu_build_id(self.fmu_dir)
-        self.cache = RunCache(cache_dir)
+        self.cache = RunCache(cache_dir, "--cache")
         self.computed = self.cached = 0
+        self.uncached = 0                 # results the cache could not store
         self._lock = threading.Lock()
         self._inflight: dict[str, Future] = {}
         self._progress = progress
         self._bar = None
+        self._closed = False
         self.client = None
         if scheduler:
-            from dask.distributed import Client
-            self.client = Client(scheduler)
+            try:
+                from dask.distributed import Client
+            except ImportError:
+                raise UserError("--scheduler", scheduler, "dask.distributed is not installed",
+                                "pip install 'nms-cosim[cluster]', or leave out --scheduler for local workers") from None
+            try:
+                self.client = Client(scheduler, timeout=10)
+            except OSError as err:
+                raise UserError("--scheduler", scheduler, f"cannot reach the scheduler: {err}",
+                                "give the address of a running dask scheduler (tcp://host:8786)") from None
             self.pool = None
         else:
-            self.pool = ProcessPoolExecutor(max_workers=workers or os.cpu_count(),
-                                            mp_context=get_context("spawn"))
+            self.pool = ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=get_context("spawn"),
+                                            initializer=_worker_start, initargs=(os.getpid(),))
 
     def close(self):
+        """Wait for the runs in flight, then stop the workers."""
+        self._closed = True
         if self.pool is not None:
             self.pool.shutdown(cancel_futures=True)
+        self._close_rest()
+
+    def abort(self):
+        """Stop at once (an interrupted or failed study): queued runs cancelled, workers killed;
+        what they were computing is reported "interrupted" and never cached."""
+        self._closed = True
+        if self.pool is not None:
+            workers = list((self.pool._processes or {}).values())    # the executor has no public kill
+            self.pool.shutdown(wait=False, cancel_futures=True)
+            for p in workers:
+                p.terminate()
+            for p in workers:
+                p.join(timeout=5)
+        self._close_rest()
+
+    def _close_rest(self):
         if self.client is not None:
             self.client.close()
         if self._bar is not None:
@@ -160,11 +222,29 @@ class Batch:
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc):
-        self.close()
+    def __exit__(self, exc_type, *exc):
+        self.abort() if exc_type is not None else self.close()
+
+    def check(self, spec: RunSpec):
+        """Everything about a run that can be checked without running it: the scenario, its
+        overrides and size, every parameter name against the FMUs."""
+        run.prepare(spec.load(), Path(self.fmu_dir))
+
+    def check_target(self, target: str, where: str, field: str):
+        """A study's INSTANCE.PARAM names a parameter of one of our FMUs."""
+        inst, _, name = target.partition(".")
+        if inst not in wiring.INSTANCES or not name:
+            raise UserError(where, field, f"'{target}' is not INSTANCE.PARAMETER",
+                            f"e.g. driver.u_cc (instances: {', '.join(wiring.INSTANCES)})")
+        try:
+            Slave(inst, wiring.fmu_path(self.fmu_dir, inst)).variable(name, ("parameter",), where, field)
+        except UserError as err:
+            raise UserError(where, field, f"{target}: {err.problem}", err.fix) from None
 
     # -- submitting -------------------------------------------------------------------
     def submit(self, spec: RunSpec) -> Future:
+        if self._closed:
+            raise RuntimeError("the batch is closed: no run can be submitted")
         key = spec.key(self.build)
         with self._lock:
             if key in self._inflight:
@@ -190,16 +270,23 @@ class Batch:
             # every path sets `done`: a callback's exception would be swallowed, its waiters hang
             try:
                 result = f.result()
-                self.cache.put(key, result)
             except UserError as err:           # bad input found in the worker: the caller's error
                 with self._lock:
                     del self._inflight[key]
                 done.set_exception(err)
                 return
-            except Exception as err:           # the worker itself broke: keep it as a failed run
-                result = {"status": "failed", "message": f"worker: {err}", "metrics": {}}
+            except BaseException as err:       # a worker that broke or was stopped: nothing to cache
+                with self._lock:
+                    del self._inflight[key]
+                status = "interrupted" if self._closed else "failed"
+                done.set_result({"status": status, "message": f"worker: {type(err).__name__}: {err}", "metrics": {}})
+                return
+            stored = self.cache.put(key, result)
             with self._lock:
                 self.computed += 1
+                self.uncached += not stored and result.get("status") in CACHEABLE
+                if result.get("status") not in CACHEABLE:
+                    del self._inflight[key]    # e.g. interrupted in the worker: run it again next time
                 self._tick(done=1)
             done.set_result(result)
         inner.add_done_callback(finish)

@@ -14,16 +14,17 @@ from __future__ import annotations
 
 import csv
 import html
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..master import UserError
 from ..nms.metrics import normalised
-from .files import literal, read_study
+from ..master.outputs import dumps
+from .files import blame, literal, read_study, study_path
 from .runs import Batch, RunSpec
 
 COSTS = ("P", "MW", "PW", "TOT")
+OUTPUT_FILES = ("results.csv", "results.json", "table.md", "table.html")
 FIELDS = {"sweep": {"name": str, "description": str, "thesis": str},
           "environment": {"name": str, "label": str, "scenario": str},
           "plant": {"name": str, "label": str, "set": list},
@@ -38,15 +39,22 @@ class Sweep:
     environments: list
     plants: list
     parameters: list
+    file: str = "sweep"              # the file it was read from, for errors
 
 
 def load(path: str) -> Sweep:
     head, lists = read_study(path, "sweep", FIELDS)
     for i, par in enumerate(lists["parameter"]):
+        if not par["values"]:
+            raise UserError(str(path), f"parameter[{i}].values", "is empty", "list the values to run")
+        kinds = {type(v).__name__ for v in par["values"]} - ({"int"} if isinstance(par["reference"], float) else set())
+        if len(kinds | {type(par["reference"]).__name__}) > 1:
+            raise UserError(str(path), f"parameter[{i}].values", f"mixes {', '.join(sorted(kinds))} with a "
+                            f"{type(par['reference']).__name__} reference", "give every value of one kind")
         if par["reference"] not in par["values"]:
             raise UserError(str(path), f"parameter[{i}].reference", "is not one of the values", "add it to values")
     return Sweep(head["name"], head["description"], head["thesis"], lists["environment"], lists["plant"],
-                 lists["parameter"])
+                 lists["parameter"], study_path(path, "sweep"))
 
 
 def specs(sweep: Sweep):
@@ -59,8 +67,26 @@ def specs(sweep: Sweep):
                     yield (plant["name"], par["name"], value, env["name"]), RunSpec(env["scenario"], sets)
 
 
+def check(sweep: Sweep, batch: Batch):
+    """Every run of the sweep checked before the first starts, a problem named by the sweep
+    file's field: each environment, each plant's overrides, each parameter's target (against
+    the FMUs) and its values (types against the FMU, ranges, finiteness)."""
+    env0 = sweep.environments[0]["scenario"]
+    for i, e in enumerate(sweep.environments):
+        blame(sweep.file, f"environment[{i}].scenario", lambda: batch.check(RunSpec(e["scenario"])))
+    for i, p in enumerate(sweep.plants):
+        blame(sweep.file, f"plant[{i}].set", lambda: batch.check(RunSpec(env0, tuple(p["set"]))))
+    for i, p in enumerate(sweep.parameters):
+        batch.check_target(p["target"], sweep.file, f"parameter[{i}].target")
+        field = f"parameter[{i}].values"
+        blame(sweep.file, field, lambda: batch.check(RunSpec(env0, (f"{p['target']}={literal(p['reference'])}",))))
+        for v in p["values"]:                        # all of one kind (load): the ranges remain
+            blame(sweep.file, field, lambda: RunSpec(env0, (f"{p['target']}={literal(v)}",)).load())
+
+
 def run(sweep: Sweep, batch: Batch) -> list[dict]:
     """Tidy rows: plant, parameter, value, environment, status, J_*, P, MW, PW, TOT."""
+    check(sweep, batch)
     cells = list(specs(sweep))
     references = {env["name"]: RunSpec(env["scenario"]) for env in sweep.environments}
     futures = [batch.submit(spec) for _, spec in cells]
@@ -88,8 +114,7 @@ def write(sweep: Sweep, rows: list[dict], out: Path):
         w.writeheader()
         for r in rows:
             w.writerow({k: r.get(k, "") for k in keys})
-    (out / "results.json").write_text(json.dumps({"sweep": sweep.name, "thesis": sweep.thesis, "rows": rows},
-                                                 indent=1))
+    (out / "results.json").write_text(dumps({"sweep": sweep.name, "thesis": sweep.thesis, "rows": rows}, indent=1))
     table = layout(sweep, rows)
     (out / "table.md").write_text(render_markdown(sweep, table))
     (out / "table.html").write_text(render_html(sweep, table))

@@ -111,7 +111,7 @@ def test_list_names_every_scenario(capsys):
     (GOOD + "[[input]]\ntarget = \"steering.F_rack_dist\"\nshape = \"pulse\"\nstart = 1.0\n",
      ("user.toml", "input[0].duration", "missing")),
     (GOOD + "[[input]]\ntarget = \"steering.T_column\"\nshape = \"constant\"\namplitude = 1.0\n",
-     ("user.toml", "steering.T_column", "causality")),
+     ("user.toml", "input[0].target", "T_column", "causality")),
     (GOOD.replace('road = "straight"', 'road = "nowhere.csv"'), ("user.toml", "scenario.road", "not found")),
 ])
 def test_bad_scenario_is_one_line_naming_file_field_and_fix(capsys, tmp_path, fmu_dir, text, fragments):
@@ -165,6 +165,15 @@ def test_diverging_run_is_uncontrollable_and_keeps_its_results(capsys, tmp_path,
     assert "J_P" not in summary["metrics"]                    # interpretation D9: no cost for such a run
 
 
+def _fmu_refuses_at_initialisation(fmu_dir, out):
+    """A run whose driver FMU raises in initialisation: a choice the scenario checks would
+    refuse, put past them (the FMU's own check is what is tested)."""
+    from cosim.nms import run, scenario
+    sc = scenario.load("ff_step")
+    sc.parameters.values["driver"]["variant"] = "robot"
+    return run.run(sc, out, fmu_dir=fmu_dir, plots=False)
+
+
 def test_every_instance_is_freed_on_every_path(capsys, tmp_path, fmu_dir):
     """Terminate and free after success, divergence and an FMU error alike."""
     from cosim.master import slave
@@ -173,9 +182,9 @@ def test_every_instance_is_freed_on_every_path(capsys, tmp_path, fmu_dir):
     run_cli(capsys, "run", "rack_force_inertia_only", "--out", str(tmp_path / "b"), "--fmus", str(fmu_dir),
             "--no-plots")
     assert slave._SLAVES_BY_INSTANCE == {}
-    code, _, err = run_cli(capsys, "run", "ff_step", "--out", str(tmp_path / "c"), "--fmus", str(fmu_dir),
-                           "--no-plots", "--set", 'driver.variant="robot"')
-    assert code == 4 and "variant must be one of" in err
+    summary = _fmu_refuses_at_initialisation(fmu_dir, tmp_path / "c")
+    assert summary["status"] == "failed" and "variant must be one of" in summary["message"]
+    assert not summary["written"] and not (tmp_path / "c" / "summary.json").exists()   # nothing to show
     assert slave._SLAVES_BY_INSTANCE == {}
 
 
@@ -184,9 +193,7 @@ def test_a_failed_fmu_instance_does_not_corrupt_later_runs(capsys, tmp_path, fmu
     garbage collector a few runs later); such instances are now left alone."""
     import gc
     for i in range(3):
-        code, _, _ = run_cli(capsys, "run", "ff_step", "--out", str(tmp_path / f"bad{i}"), "--fmus", str(fmu_dir),
-                             "--no-plots", "--set", 'driver.variant="robot"')
-        assert code == 4
+        assert _fmu_refuses_at_initialisation(fmu_dir, tmp_path / f"bad{i}")["status"] == "failed"
     for i in range(8):
         code, _, _ = run_cli(capsys, "run", "lane_keeping_relaxed", "--out", str(tmp_path / f"ok{i}"),
                              "--fmus", str(fmu_dir), "--no-plots", "--output-interval", "0.001")

@@ -18,6 +18,7 @@ from .figures import FIGURE_RUNS, bode_figures, overlay_figures, tyre_figure
 from .render import render_html, render_markdown
 from .table6 import compare_table6
 
+OUTPUT_FILES = ("index.html", "report.md", "table6", "optimize_driver", "optimize_steering", "runs", "*.png")
 CLAIM_RUNS = ("dlc_80", "dlc_80_pacejka", "dlc_80_front_half", "dlc_80_rear_sixth", "dlc_80_im_second_order",
               "dlc_80_im_zeroth_order", "lane_keeping_preview_only", "lane_keeping_relaxed", "lane_keeping_cocontracted")
 
