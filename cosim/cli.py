@@ -89,8 +89,9 @@ def main(argv=None) -> int:
         try:
             return _checked(args)
         except interrupt.Interrupted as sig:
-            print(f"cosim: interrupted by {sig.name}: stopped; every finished run is kept in the run cache "
-                  "and no earlier output was replaced", file=sys.stderr)
+            kept = "the finished runs are in the run cache: the same command resumes" \
+                if args.command in ("sweep", "optimize", "report") else "nothing was run"
+            print(f"cosim: interrupted by {sig.name}: {kept}; no earlier output was replaced", file=sys.stderr)
             return sig.exit_code
 
 

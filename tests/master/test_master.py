@@ -144,3 +144,49 @@ def test_a_start_value_of_the_wrong_type_or_name_is_refused(fmus):
 def test_parameter_values_report_start_values_and_defaults(fmus):
     values = Execution(system(fmus, slope=3.0), FixedStepAlgorithm(H)).parameter_values()
     assert values == {"ramp": {"slope": 3.0}, "integrator": {"x0": 0.5, "fail_at": 1e9}}
+
+
+def test_a_non_finite_output_fails_the_run_naming_instance_port_and_time_and_is_never_observed(fmus):
+    """slope = inf: the ramp's y = slope * t is inf from the first step on; the integrator would
+    turn it into inf or NaN and be blamed. The master stops at that exchange."""
+    series = TimeSeries()
+    ex = Execution(system(fmus, slope=float("inf")), FixedStepAlgorithm(H), H, observers=[series])
+    result = ex.run(until=1.0)
+    assert result.status == "failed" and result.steps == 1
+    assert "ramp: output y is inf" in result.message and "t = 0.0100 s" in result.message
+    assert list(series.table()["time"]) == [0.0] and np.isfinite(series.rows).all()
+
+
+def test_a_signal_noted_during_a_run_ends_it_between_two_steps_as_interrupted(fmus):
+    """What the signal handler does while FMU code may run: note the signal. The execution ends
+    at the next macro step, the samples so far kept, every instance terminated."""
+    import signal
+    from cosim import interrupt
+
+    class SignalAt(Observer):
+        def observe(self, t, values):
+            if t >= 0.5 - 1e-9 and interrupt.STATE.pending is None:
+                interrupt.STATE.pending = signal.SIGTERM
+    series = TimeSeries()
+    ex = Execution(system(fmus), FixedStepAlgorithm(H), H, observers=[series, SignalAt()])
+    try:
+        result = ex.run(until=1.0)
+    finally:
+        interrupt.STATE.pending = None
+    assert result.status == "interrupted" and "SIGTERM" in result.message
+    assert result.t_end == pytest.approx(0.5) and series.table()["time"][-1] == pytest.approx(0.5)
+    assert slave_module._SLAVES_BY_INSTANCE == {}
+
+
+def test_the_time_series_is_allocated_once_for_the_rows_it_expects(fmus):
+    """Memory known before the run and flat during it: one array for the expected rows."""
+    series = TimeSeries(rows=101)
+    ex = Execution(system(fmus), FixedStepAlgorithm(H), H, observers=[series])
+    ex.initialize()
+    allocated = series._data
+    ex.simulate_until(1.0)
+    ex.terminate()
+    assert series._data is allocated and len(series.rows) == 101
+    grown = TimeSeries(rows=16)                   # an estimate too small: it doubles, nothing is lost
+    Execution(system(fmus), FixedStepAlgorithm(H), H, observers=[grown]).run(until=1.0)
+    assert np.array_equal(grown.rows, series.rows)

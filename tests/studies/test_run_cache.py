@@ -78,6 +78,32 @@ def test_a_damaged_entry_is_a_miss_and_entries_are_replaced_whole(tmp_path):
     assert not list(tmp_path.glob(".*.tmp"))
 
 
+@pytest.mark.parametrize("entry", ['[1, 2]', '{"status": "ok"}', '{"status": "interrupted", "metrics": {}}',
+                                   '{"status": "ok", "metrics": [], "message": ""}', '"ok"', 'null'])
+def test_an_entry_of_the_wrong_shape_is_a_miss(tmp_path, entry):
+    cache = RunCache(tmp_path)
+    (tmp_path / "k.json").write_text(entry)
+    assert cache.get("k") is None
+
+
+def test_a_folder_in_place_of_an_entry_is_a_miss_and_is_replaced(tmp_path):
+    cache = RunCache(tmp_path)
+    (tmp_path / "k.json").mkdir()
+    assert cache.get("k") is None
+    assert cache.put("k", {"status": "ok", "metrics": {"J_P": 1.0}, "message": ""})
+    assert cache.get("k")["metrics"] == {"J_P": 1.0}
+
+
+def test_only_what_a_simulation_decided_is_cached(tmp_path):
+    """An interrupted run (or one whose worker broke) says nothing about its inputs."""
+    cache = RunCache(tmp_path)
+    for status in ("ok", "uncontrollable", "failed"):
+        assert cache.put(status, {"status": status, "metrics": {}, "message": ""})
+        assert cache.get(status)["status"] == status
+    assert not cache.put("i", {"status": "interrupted", "metrics": {}, "message": "SIGINT at t = 1 s"})
+    assert cache.get("i") is None and not (tmp_path / "i.json").exists()
+
+
 def test_a_batch_computes_a_run_once_and_then_serves_it_from_the_cache(user_scenario, fmu_dir, tmp_path):
     spec = RunSpec(str(user_scenario))
     with Batch(fmu_dir, tmp_path / "cache", workers=1, progress=False) as batch:

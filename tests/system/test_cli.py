@@ -72,6 +72,27 @@ def test_summary_records_the_values_used_the_overrides_the_numerics_and_the_fmu_
         assert s["fmus"][inst] == {"file": str(fmu), "sha256": hashlib.sha256(fmu.read_bytes()).hexdigest()}
 
 
+def test_a_new_run_replaces_the_earlier_files_it_does_not_write_again(capsys, tmp_path, fmu_dir):
+    """With --no-plots, the earlier run's PNGs would sit beside the new CSV as if they were its
+    plots; files the user put into the folder stay."""
+    out = tmp_path / "out"
+    args = ["run", "lane_keeping_relaxed", "--out", str(out), "--fmus", str(fmu_dir), "--set", "scenario.duration=0.5"]
+    assert run_cli(capsys, *args)[0] == 0
+    assert (out / "path.png").is_file()
+    (out / "notes.txt").write_text("mine")
+    assert run_cli(capsys, *args, "--no-plots")[0] == 0
+    assert sorted(p.name for p in out.iterdir()) == [".cosim-files.json", "notes.txt", "results.csv", "summary.json"]
+
+
+def test_a_run_that_fails_before_its_first_sample_leaves_the_earlier_results(capsys, tmp_path, fmu_dir):
+    out = tmp_path / "out"
+    assert run_cli(capsys, "run", "ff_step", "--out", str(out), "--fmus", str(fmu_dir), "--no-plots")[0] == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    summary = _fmu_refuses_at_initialisation(fmu_dir, out)
+    assert summary["status"] == "failed" and not summary["written"]
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
 def test_set_changes_the_run(capsys, tmp_path, fmu_dir):
     drift = []
     for u_cc in ("0.0", "1.0"):
