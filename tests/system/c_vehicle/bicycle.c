@@ -17,6 +17,17 @@
  * direct-feedthrough outputs (front_force, front_slip, lat_acc) follow the inputs as
  * declared in ModelStructure.
  *
+ * Fault injection (for the tests of the master's failure handling): two fixed parameters,
+ *   fault_time (Real, s, default 1e300: never) and fault_kind (Integer, default 0):
+ *   0  none: the model as above, bit for bit
+ *   1  from fault_time on (FMU time >= fault_time) every output is NaN
+ *   2  the first fmi2DoStep that ends after fault_time logs a reason (fmi2Discard,
+ *      "tyre model left its valid range ...") and returns fmi2Discard; the step is not taken
+ *   3  that fmi2DoStep returns fmi2Error without logging anything; the step is not taken
+ *   4  from fault_time on the output pos_y is +infinity (every other output stays finite)
+ * After the failed step of kinds 2 and 3 only fmi2Terminate, fmi2Reset and fmi2FreeInstance
+ * are allowed. fmi2ExitInitializationMode refuses a fault_kind outside 0..4.
+ *
  * Build: gcc -shared -fPIC -O2 -I<fmpy/c-code> -o CBicycle.so bicycle.c -lm
  */
 #include <math.h>
@@ -44,6 +55,8 @@ enum {
     VR_LR = 4,
     VR_CF = 5,
     VR_CR = 6,
+    VR_FAULT_TIME = 7, /* Real */
+    VR_FAULT_KIND = 8, /* Integer */
 
     VR_STEER_DEG = 10,
     VR_SIDE_FORCE = 11,
@@ -60,6 +73,18 @@ enum {
 
 enum { S_VY = 0, S_R, S_X, S_Y, S_PSI, N_STATES };
 
+/* fault_kind values */
+enum {
+    FAULT_NONE = 0,
+    FAULT_NAN_OUTPUTS = 1,
+    FAULT_STEP_DISCARD = 2,
+    FAULT_STEP_ERROR_SILENT = 3,
+    FAULT_POS_Y_INF = 4,
+    N_FAULT_KINDS
+};
+
+#define NEVER 1e300
+
 typedef enum {
     MODE_INSTANTIATED,
     MODE_INITIALIZATION,
@@ -71,6 +96,9 @@ typedef enum {
 typedef struct {
     /* parameters */
     double speed, mass, inertia, lf, lr, cf, cr;
+    /* fault injection parameters */
+    double fault_time;
+    int fault_kind;
     /* inputs */
     double steer_deg, side_force;
     /* states */
@@ -118,6 +146,8 @@ static void setDefaults(Model *m) {
     m->lr = 1.448;
     m->cf = 60000.0;
     m->cr = 60000.0;
+    m->fault_time = NEVER;
+    m->fault_kind = FAULT_NONE;
     m->steer_deg = 0.0;
     m->side_force = 0.0;
     memset(m->x, 0, sizeof(m->x));
@@ -164,7 +194,12 @@ static void rk4(const Model *m, double *x, double h, double delta, double Fdist)
     for (i = 0; i < N_STATES; i++) x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
 }
 
-static int isParameter(fmi2ValueReference vr) { return vr <= VR_CR; }
+static int isParameter(fmi2ValueReference vr) { return vr <= VR_FAULT_KIND; }
+
+/* an output fault of this kind is active at the current FMU time */
+static int outputFault(const Model *m, int kind) {
+    return m->fault_kind == kind && m->time >= m->fault_time;
+}
 
 static double *realPtr(Model *m, fmi2ValueReference vr) {
     switch (vr) {
@@ -175,6 +210,7 @@ static double *realPtr(Model *m, fmi2ValueReference vr) {
     case VR_LR: return &m->lr;
     case VR_CF: return &m->cf;
     case VR_CR: return &m->cr;
+    case VR_FAULT_TIME: return &m->fault_time;
     case VR_STEER_DEG: return &m->steer_deg;
     case VR_SIDE_FORCE: return &m->side_force;
     default: return NULL;
@@ -185,12 +221,14 @@ static int getRealValue(Model *m, fmi2ValueReference vr, double *value) {
     double *p = realPtr(m, vr);
     Forces f;
     if (p) { *value = *p; return 1; }
+    if (vr < VR_FRONT_FORCE || vr > VR_LAT_ACC) return 0;
+    if (outputFault(m, FAULT_NAN_OUTPUTS)) { *value = NAN; return 1; }
     f = forces(m, m->x, steerRad(m), m->side_force);
     switch (vr) {
     case VR_FRONT_FORCE: *value = f.Fyf; return 1;
     case VR_FRONT_SLIP: *value = f.alpha_f; return 1;
     case VR_POS_X: *value = m->x[S_X]; return 1;
-    case VR_POS_Y: *value = m->x[S_Y]; return 1;
+    case VR_POS_Y: *value = outputFault(m, FAULT_POS_Y_INF) ? INFINITY : m->x[S_Y]; return 1;
     case VR_HEADING: *value = m->x[S_PSI]; return 1;
     case VR_YAW_VEL: *value = m->x[S_R]; return 1;
     case VR_LAT_VEL: *value = m->x[S_VY]; return 1;
@@ -324,6 +362,18 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
             return fmi2Error;
         }
     }
+    if (m->fault_kind < FAULT_NONE || m->fault_kind >= N_FAULT_KINDS) {
+        logMsg(m, fmi2Error, "logStatusError",
+               "fmi2ExitInitializationMode: parameter fault_kind must be 0 (none), 1 (NaN outputs), "
+               "2 (fmi2DoStep discards), 3 (fmi2DoStep fails silently) or 4 (pos_y infinite), got %d.",
+               m->fault_kind);
+        return fmi2Error;
+    }
+    if (m->fault_kind != FAULT_NONE && isnan(m->fault_time)) {
+        logMsg(m, fmi2Error, "logStatusError",
+               "fmi2ExitInitializationMode: parameter fault_time must not be NaN.");
+        return fmi2Error;
+    }
     memset(m->x, 0, sizeof(m->x));
     m->mode = MODE_STEP_COMPLETE;
     return fmi2OK;
@@ -398,8 +448,20 @@ static fmi2Status noVariables(fmi2Component c, size_t nvr, const char *fname) {
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Integer value[]) {
-    (void)vr; (void)value;
-    return noVariables(c, nvr, "fmi2GetInteger");
+    size_t i;
+    CHECK_INSTANCE(c, "fmi2GetInteger")
+    if (nvr == 0) return fmi2OK;
+    if (!vr || !value) return fmi2Error;
+    if (m->mode == MODE_INSTANTIATED) return invalidState(m, "fmi2GetInteger");
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] != VR_FAULT_KIND) {
+            logMsg(m, fmi2Error, "logStatusError", "fmi2GetInteger: unknown value reference %u.",
+                   (unsigned)vr[i]);
+            return fmi2Error;
+        }
+        value[i] = m->fault_kind;
+    }
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -416,8 +478,26 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Integer value[]) {
-    (void)vr; (void)value;
-    return noVariables(c, nvr, "fmi2SetInteger");
+    size_t i;
+    CHECK_INSTANCE(c, "fmi2SetInteger")
+    if (nvr == 0) return fmi2OK;
+    if (!vr || !value) return fmi2Error;
+    if (m->mode == MODE_TERMINATED) return invalidState(m, "fmi2SetInteger");
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] != VR_FAULT_KIND) {
+            logMsg(m, fmi2Error, "logStatusError",
+                   "fmi2SetInteger: value reference %u is unknown or not settable.", (unsigned)vr[i]);
+            return fmi2Error;
+        }
+        if (m->mode != MODE_INSTANTIATED && m->mode != MODE_INITIALIZATION) {
+            logMsg(m, fmi2Error, "logStatusError",
+                   "fmi2SetInteger: fixed parameter %u cannot be changed after initialization.",
+                   (unsigned)vr[i]);
+            return fmi2Error;
+        }
+        m->fault_kind = value[i];
+    }
+    return fmi2OK;
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -563,6 +643,16 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
         logMsg(m, fmi2Warning, "logStatusWarning",
                "fmi2DoStep: communication point %.12g differs from FMU time %.12g.",
                currentCommunicationPoint, m->time);
+    }
+
+    if ((m->fault_kind == FAULT_STEP_DISCARD || m->fault_kind == FAULT_STEP_ERROR_SILENT) &&
+        currentCommunicationPoint + communicationStepSize > m->fault_time) {
+        m->mode = MODE_STEP_FAILED; /* the step is not taken: state and time stay at its start */
+        if (m->fault_kind == FAULT_STEP_ERROR_SILENT) return fmi2Error; /* no message on purpose */
+        logMsg(m, fmi2Discard, "logStatusError",
+               "fmi2DoStep: tyre model left its valid range at t = %g s (injected fault).",
+               currentCommunicationPoint + communicationStepSize);
+        return fmi2Discard;
     }
 
     n = (long)ceil(communicationStepSize / MAX_SUBSTEP - 1e-9);

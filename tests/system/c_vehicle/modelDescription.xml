@@ -25,6 +25,7 @@
 
   <UnitDefinitions>
     <Unit name="m"><BaseUnit m="1"/></Unit>
+    <Unit name="s"><BaseUnit s="1"/></Unit>
     <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
     <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
     <Unit name="rad"><BaseUnit rad="1"/></Unit>
@@ -118,6 +119,16 @@
                     description="lateral acceleration ay = (Fyf + Fdist + Fyr)/m">
       <Real unit="m/s2"/>
     </ScalarVariable>
+
+    <!-- index 18..19: fault injection parameters (last, so that the indices above stay valid) -->
+    <ScalarVariable name="fault_time" valueReference="7" causality="parameter" variability="fixed" initial="exact"
+                    description="time from which the fault of fault_kind is injected; the default 1e300 means never">
+      <Real unit="s" start="1e300"/>
+    </ScalarVariable>
+    <ScalarVariable name="fault_kind" valueReference="8" causality="parameter" variability="fixed" initial="exact"
+                    description="injected fault: 0 none; 1 from fault_time on every output is NaN; 2 the first fmi2DoStep that ends after fault_time logs a reason and returns fmi2Discard; 3 that fmi2DoStep returns fmi2Error without logging anything; 4 from fault_time on pos_y is +infinity (the other outputs finite)">
+      <Integer start="0"/>
+    </ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>
@@ -132,14 +143,14 @@
       <Unknown index="17" dependencies="8 9"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="10" dependencies="6 8"/>
-      <Unknown index="11" dependencies="8"/>
-      <Unknown index="12" dependencies=""/>
-      <Unknown index="13" dependencies=""/>
-      <Unknown index="14" dependencies=""/>
-      <Unknown index="15" dependencies=""/>
-      <Unknown index="16" dependencies=""/>
-      <Unknown index="17" dependencies="2 6 8 9"/>
+      <Unknown index="10" dependencies="6 8 18 19"/>
+      <Unknown index="11" dependencies="8 18 19"/>
+      <Unknown index="12" dependencies="18 19"/>
+      <Unknown index="13" dependencies="18 19"/>
+      <Unknown index="14" dependencies="18 19"/>
+      <Unknown index="15" dependencies="18 19"/>
+      <Unknown index="16" dependencies="18 19"/>
+      <Unknown index="17" dependencies="2 6 8 9 18 19"/>
     </InitialUnknowns>
   </ModelStructure>
 
