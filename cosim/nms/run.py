@@ -74,9 +74,10 @@ def check_built(fmu_dir: Path, instances=wiring.INSTANCES):
 
 
 def check_values(sc: Scenario, system: SystemStructure, swapped: bool = False):
-    """Every value the user set, against the FMU's model description (name, causality, type,
-    choice), refused naming the file or the --set that set it and the field as written there;
-    then every input target. Execution checks the rest (our im_* copies among them)."""
+    """Every value the user set, against the FMU's model description (name, causality, type),
+    refused naming the file or the --set that set it and the field as written there; a swapped
+    vehicle's ports (every canonical port, its own variable) and values; every input target.
+    Execution checks the rest (the connections, our im_* copies)."""
     slaves = {name: Slave(name, inst.fmu, inst.where) for name, inst in system.instances.items()}
     for (inst, key), where in sc.parameters.origin.items():
         slaves[inst].check_value(key, sc.parameters.values[inst][key], where, f"{inst}.{key}")
@@ -111,10 +112,6 @@ def prepare(sc: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, vehicle_file=None, ob
     watch = ControllabilityWatch(road if follows_road else None)
     execution = Execution(system, FixedStepAlgorithm(sc.numerics.step), sc.numerics.output_interval,
                           manipulators, [*observers, watch])
-    for port in wiring.VEHICLE_INPUTS:
-        execution.resolve("vehicle", port, ("input",))
-    for port in wiring.VEHICLE_OUTPUTS:
-        execution.resolve("vehicle", port, ("output",))
     return execution, road, cones
 
 

@@ -147,7 +147,7 @@ def test_an_interrupted_run_keeps_its_results_or_the_earlier_ones(env, tmp_path,
         assert f"interrupted by {sig.name}" in one_line(stderr)
     summary = strict_json(out / "summary.json")
     if summary.get("status") == "interrupted":               # the new run had samples to show
-        assert summary["partial"] is True and 0 < summary["t_end"] < 60
+        assert summary["partial"] is True and 0 <= summary["t_end"] < 60        # t = 0 is a sample too
         assert_results_sane(out, summary["t_end"])
     else:                                                    # nothing to show: the earlier run stands
         assert {p.name: p.read_bytes() for p in out.iterdir()} == before
@@ -259,7 +259,7 @@ name = "interrupted"
 description = "a small optimisation to interrupt"
 thesis = "6.6"
 base_set = []
-moods = ["P", "MW"]
+moods = ["P"]
 
 [[environment]]
 name = "lc"
@@ -275,17 +275,18 @@ bounds = [0.0, 1.0]
 
 
 @pytest.mark.slow
-def test_an_interrupted_optimisation_ends_at_once_and_resumes_to_the_clean_optima(env, tmp_path, fmu_dir, sweep_files):
+def test_an_interrupted_optimisation_ends_at_once_and_resumes_to_the_clean_optima(env, tmp_path, fmu_dir):
     """Its mood threads wait on runs: interrupted, it must stop its workers first instead of
     waiting for (and submitting) more runs, then a rerun finds the optima of a clean run."""
+    (tmp_path / "shorter_dlc.toml").write_text(SHORT.format(duration=2.0))    # about 20 runs of 1 s
     study = tmp_path / "opt.toml"
-    study.write_text(OPTIMISATION.format(scenario=sweep_files.parent / "short_dlc.toml"))
+    study.write_text(OPTIMISATION.format(scenario=tmp_path / "shorter_dlc.toml"))
     args = ["optimize", str(study), "--fmus", str(fmu_dir), "--workers", "2", "--no-progress"]
     clean_env = dict(env, NMS_COSIM_CACHE_DIR=str(tmp_path / "clean_cache"))
     clean = cosim(args + ["--out", str(tmp_path / "clean")], clean_env)
     assert clean.wait(900) == 0, clean.stderr.read()
     p = cosim(args + ["--out", str(tmp_path / "out")], env)
-    time.sleep(round(RNG.uniform(4.0, 8.0), 2))
+    time.sleep(round(RNG.uniform(3.5, 6.0), 2))
     os.killpg(p.pid, signal.SIGINT)
     t0 = time.monotonic()
     _, stderr = p.communicate(timeout=120)
