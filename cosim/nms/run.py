@@ -18,6 +18,7 @@ from .vehicle_swap import load_vehicle_swap
 from .watch import ControllabilityWatch
 
 DEFAULT_FMU_DIR = resources.default_fmu_dir()     # where `cosim build` writes (cosim/resources.py)
+PREALLOCATED_ROWS = 1_000_000     # the recorded series beyond this (--allow-large) grows by doubling
 
 
 def build_system(sc: Scenario, fmu_dir: Path, vehicle: Instance | None = None):
@@ -132,11 +133,11 @@ def run(sc: Scenario, out: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, 
     extra_metrics(summary) -> dict: metrics added to a run that is ok (the normalised costs).
     """
     check_size(sc)
-    series = TimeSeries(rows=estimate(sc)["rows"] + 1)
+    series = TimeSeries(rows=min(estimate(sc)["rows"], PREALLOCATED_ROWS))
     execution, road, cones = prepare(sc, fmu_dir, vehicle_file, [series])
     summary = {"scenario": sc.name, "status": "running", "thesis": sc.experiment.thesis,
                "step": sc.numerics.step, "duration": sc.experiment.duration, "metrics": {},
-               **sc.describe(), "parameters": execution.parameter_values(),
+               **sc.describe(), "size_estimate": estimate(sc), "parameters": execution.parameter_values(),
                "fmus": {name: {"file": str(inst.fmu), "sha256": file_digest(inst.fmu)}
                         for name, inst in execution.system.instances.items()}}
     if out is None:

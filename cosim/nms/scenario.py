@@ -323,16 +323,19 @@ def estimate(sc: Scenario) -> dict:
     """The size of a run before it starts: macro steps, recorded rows, bytes in memory (the
     recorded series) and on disk (results.csv)."""
     n, d = sc.numerics, sc.experiment.duration
-    steps, rows = d / n.step, d / n.output_interval + 1
-    return {"steps": steps, "rows": int(min(rows, 2 ** 62)), "memory_bytes": rows * COLUMNS_ESTIMATE * 8,
+    steps, rows = d / n.step, d / n.output_interval + 1       # + 1: the sample at t = 0
+    return {"steps": steps, "rows": math.ceil(min(rows, 2 ** 62) - 1e-9), "memory_bytes": rows * COLUMNS_ESTIMATE * 8,
             "disk_bytes": rows * COLUMNS_ESTIMATE * CSV_BYTES_PER_VALUE}
 
 
 def check_size(sc: Scenario):
     """Refuse an absurd run before it starts, with its numbers and the flag that overrides."""
+    e, n = estimate(sc), sc.numerics
+    if e["steps"] > 2 ** 53:                 # not even --allow-large: the steps cannot be counted
+        raise UserError(sc.origin.get("duration", str(sc.file)), "scenario.duration",
+                        f"{e['steps']:.3g} macro steps cannot be counted exactly", "shorten the duration")
     if sc.numerics.allow_large:
         return
-    e, n = estimate(sc), sc.numerics
     problems = []
     if n.step < MIN_STEP:
         problems.append(f"a macro step of {n.step:g} s is below {MIN_STEP:g} s")

@@ -239,3 +239,17 @@ def test_bad_study_file_is_one_line(capsys, tmp_path, fmu_dir, command, text, fr
     code, _, err = run_cli(capsys, command, str(path), "--out", str(tmp_path / "o"), "--fmus", str(fmu_dir),
                            "--no-progress")
     assert_one_line_error(code, err, "study.toml", *fragments)
+
+
+def test_the_size_limits_give_way_to_allow_large_but_not_to_the_uncountable():
+    from cosim.master import UserError
+    from cosim.nms import scenario
+    sc = scenario.load("dlc_80")
+    scenario.apply_overrides(sc, ["scenario.duration=1e5"])
+    with pytest.raises(UserError, match="run too large: 1e\\+08 macro steps"):
+        scenario.set_numerics(sc)
+    scenario.set_numerics(sc, allow_large=True)                                  # the user's call
+    assert scenario.estimate(sc)["rows"] == 10_000_001
+    scenario.apply_overrides(sc, ["scenario.duration=1e306"])
+    with pytest.raises(UserError, match="cannot be counted"):
+        scenario.set_numerics(sc, allow_large=True)
