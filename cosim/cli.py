@@ -84,6 +84,7 @@ def main(argv=None) -> int:
     sm.add_argument("--step", type=float, default=None, help="macro step [s] (default: the SSD's annotation)")
     sm.add_argument("--output-interval", type=float, default=None, help="recording interval [s]")
     sm.add_argument("--out", type=_folder, default=None, help="output directory (default results/NAME-OF-THE-SSP)")
+    sm.add_argument("--allow-large", action="store_true", help="run even beyond the size limits")
     args = parser.parse_args(argv)
     with interrupt.handled():
         try:
@@ -130,7 +131,8 @@ def _dispatch(args) -> int:
     if args.command == "simulate":
         from .master import ssp
         out = Path(args.out) if args.out else Path("results") / Path(args.ssp).stem
-        summary = ssp.simulate(args.ssp, out, args.stop_time, args.step, args.output_interval)
+        summary = ssp.simulate(args.ssp, out, args.stop_time, args.step, args.output_interval,
+                               allow_large=args.allow_large)
         print(dumps({k: summary[k] for k in ("ssp", "status", "stop_time", "step", "steps", "wall_seconds")}
                          | {"out": str(out)}, indent=1))
         return _outcome(summary, out)

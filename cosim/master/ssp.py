@@ -37,6 +37,7 @@ from pathlib import Path, PurePosixPath
 
 from lxml import etree
 
+from . import limits
 from .algorithm import FixedStepAlgorithm
 from .errors import UserError
 from .execution import Execution
@@ -373,8 +374,9 @@ def sha256(path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def numerics(model: SspModel, stop_time=None, step=None, output_interval=None):
-    """(stop time, step, output interval): the arguments, else the SSD's default experiment."""
+def numerics(model: SspModel, stop_time=None, step=None, output_interval=None, allow_large=False):
+    """(stop time, step, output interval): the arguments, else the SSD's default experiment;
+    a run beyond the size limits (limits.py) refused unless allow_large."""
     where = f"{model.file}: {SSD_NAME}"
     ex = model.experiment
     if ex.start_time not in (None, 0.0):
@@ -398,14 +400,23 @@ def numerics(model: SspModel, stop_time=None, step=None, output_interval=None):
     if interval < h - 1e-12:
         raise UserError("--output-interval" if output_interval is not None else where, "output interval",
                         f"{interval:g} s is shorter than the step {h:g} s", "give an output interval >= the step")
+    columns = sum(1 for inst in model.system.instances.values() for v in Slave(inst.name, inst.fmu, where).outputs())
+    size = limits.estimate(stop, h, interval, columns)
+    problems = ["cannot be counted"] if size["steps"] > limits.COUNTABLE_STEPS else \
+        [] if allow_large else limits.problems(size, h)
+    if problems:
+        raise UserError("--stop-time" if stop_time is not None else where, "stop time",
+                        f"run too large: {'; '.join(problems)} (stop time {stop:g} s, step {h:g} s, "
+                        f"output interval {interval:g} s)",
+                        "shorten --stop-time, lengthen --step or --output-interval, or pass --allow-large")
     return stop, h, interval
 
 
-def simulate(path, out, stop_time=None, step=None, output_interval=None, observers=()) -> dict:
+def simulate(path, out, stop_time=None, step=None, output_interval=None, observers=(), allow_large=False) -> dict:
     """Run an SSP on the master: out/results.csv (every Real output, instance.variable) and
     out/summary.json. Returns the summary."""
     model = read_ssp(path)
-    stop, h, interval = numerics(model, stop_time, step, output_interval)
+    stop, h, interval = numerics(model, stop_time, step, output_interval, allow_large)
     execution = Execution(model.system, FixedStepAlgorithm(h), interval, observers=list(observers))
     summary = {"ssp": str(model.file), "sha256": sha256(model.file), "name": model.name, "status": "running",
                "stop_time": stop, "step": h, "output_interval": interval,

@@ -32,7 +32,7 @@ from nms_models.road import NAMED_ROADS, read_csv_points
 from nms_models.vehicle import TYRE_MODELS
 
 from .. import resources
-from ..master import UserError
+from ..master import UserError, limits
 from .checks import check_type, read_toml, unknown_key
 from .signals import OPTIONAL, SHAPE_FIELDS
 from .wiring import INSTANCES
@@ -52,12 +52,7 @@ ALLOWED = {("driver", k): allowed for k, (_, allowed, _) in CHOICES.items() if a
     {("vehicle", "tyre_model"): TYRE_MODELS}             # the String choices of our FMUs
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}")   # a scenario name is a folder name: results/NAME
 
-# The size of a run, estimated before it starts (estimate()); beyond these it is refused unless
-# the user says --allow-large. 1e7 steps are about an hour at the measured speed; below 1 us a
-# step is far outside anything validated, and the driver's delay lines hold delay / step samples.
-MAX_STEPS, MIN_STEP = 1e7, 1e-6
-MAX_MEMORY, MAX_DISK = 2 * 2 ** 30, 4 * 2 ** 30      # bytes: recorded series in memory, results.csv
-COLUMNS_ESTIMATE, CSV_BYTES_PER_VALUE = 40, 13       # our FMUs record 27 columns; room for a swapped vehicle
+COLUMNS_ESTIMATE = 40           # recorded columns: our FMUs have 27; room for a swapped vehicle (master/limits.py)
 
 
 @dataclass
@@ -322,33 +317,19 @@ def set_numerics(sc: Scenario, step: float | None = None, output_interval: float
 def estimate(sc: Scenario) -> dict:
     """The size of a run before it starts: macro steps, recorded rows, bytes in memory (the
     recorded series) and on disk (results.csv)."""
-    n, d = sc.numerics, sc.experiment.duration
-    steps, rows = d / n.step, d / n.output_interval + 1       # + 1: the sample at t = 0
-    return {"steps": steps, "rows": math.ceil(min(rows, 2 ** 62) - 1e-9), "memory_bytes": rows * COLUMNS_ESTIMATE * 8,
-            "disk_bytes": rows * COLUMNS_ESTIMATE * CSV_BYTES_PER_VALUE}
+    n = sc.numerics
+    return limits.estimate(sc.experiment.duration, n.step, n.output_interval, COLUMNS_ESTIMATE)
 
 
 def check_size(sc: Scenario):
     """Refuse an absurd run before it starts, with its numbers and the flag that overrides."""
     e, n = estimate(sc), sc.numerics
-    if e["steps"] > 2 ** 53:                 # not even --allow-large: the steps cannot be counted
+    if e["steps"] > limits.COUNTABLE_STEPS:
         raise UserError(sc.origin.get("duration", str(sc.file)), "scenario.duration",
                         f"{e['steps']:.3g} macro steps cannot be counted exactly", "shorten the duration")
-    if sc.numerics.allow_large:
-        return
-    problems = []
-    if n.step < MIN_STEP:
-        problems.append(f"a macro step of {n.step:g} s is below {MIN_STEP:g} s")
-    if e["steps"] > MAX_STEPS:
-        problems.append(f"{e['steps']:.3g} macro steps exceed {MAX_STEPS:.0e}")
-    if e["memory_bytes"] > MAX_MEMORY:
-        problems.append(f"{e['rows']:.3g} rows need about {e['memory_bytes'] / 2 ** 30:.3g} GiB in memory "
-                        f"(limit {MAX_MEMORY / 2 ** 30:g} GiB)")
-    elif e["disk_bytes"] > MAX_DISK:
-        problems.append(f"{e['rows']:.3g} rows need about {e['disk_bytes'] / 2 ** 30:.3g} GiB on disk "
-                        f"(limit {MAX_DISK / 2 ** 30:g} GiB)")
+    problems = [] if n.allow_large else limits.problems(e, n.step)
     if problems:
-        culprit = "step" if n.step < MIN_STEP else "duration"
+        culprit = "step" if n.step < limits.MIN_STEP else "duration"
         raise UserError(sc.origin.get(culprit, str(sc.file)), f"scenario.{culprit}",
                         f"run too large: {'; '.join(problems)} (duration {sc.experiment.duration:g} s, "
                         f"step {n.step:g} s, output interval {n.output_interval:g} s)",

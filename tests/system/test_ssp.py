@@ -398,3 +398,15 @@ def test_simulate_without_a_step_names_the_flag_and_the_annotation(capsys, trivi
     ssp = write_ssp(tmp_path / "trivial.ssp", SSD, trivial)
     code, _, err = cli(capsys, "simulate", ssp, "--out", tmp_path / "out")
     one_line_error(code, err, "stepSize", "no macro step", "--step")
+
+
+@pytest.mark.parametrize("args, fragments", [
+    (["--stop-time", "1e9"], ("--stop-time", "run too large", "1e+12 macro steps", "--allow-large")),
+    (["--step", "1e-9", "--stop-time", "0.5"], ("--stop-time", "below 1e-06 s")),
+    (["--stop-time", "1e300", "--allow-large"], ("--stop-time", "cannot be counted")),
+])
+def test_simulate_refuses_an_absurd_run_before_it_starts(capsys, exported, tmp_path, args, fragments):
+    out = tmp_path / "out"
+    code, _, err = cli(capsys, "simulate", exported["dlc_80"], "--out", out, *args)
+    one_line_error(code, err, *fragments)
+    assert not out.exists() or not any(out.iterdir())
