@@ -5,6 +5,7 @@ lateral offset of the road from a point and the road heading there (thesis Fig. 
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -97,16 +98,28 @@ def iso3888_1(vehicle_width=1.85, x_start=20.0, lead_out=15.0, corner_sigma=3.0,
     """
     w = vehicle_width
     offset = 3.5 + 0.05 * w
-    s1, s2, s3, s4, s5 = 15.0, 30.0, 25.0, 25.0, 15.0
+    s1, s2, s3, s4, s5 = ISO3888_1_SECTIONS
     x0 = x_start
+    cones = [(x0, x0 + s1, 0.0, 1.1 * w + 0.25),
+             (x0 + s1 + s2, x0 + s1 + s2 + s3, offset, 1.2 * w + 0.25),
+             (x0 + s1 + s2 + s3 + s4, x0 + s1 + s2 + s3 + s4 + s5, 0.0, 1.3 * w + 0.25)]
+    return Road(*_iso3888_1_centre_line(offset, x0, lead_out, corner_sigma, spacing)), cones
+
+
+ISO3888_1_SECTIONS = (15.0, 30.0, 25.0, 25.0, 15.0)
+
+
+@functools.lru_cache(maxsize=16)
+def _iso3888_1_centre_line(offset, x0, lead_out, corner_sigma, spacing):
+    """(x, y) of the centre line, read-only: computed once per process and geometry (a study's
+    worker sets up hundreds of runs on the same road; one costs 1451 erf evaluations)."""
+    s1, s2, s3, s4, s5 = ISO3888_1_SECTIONS
     x_end = x0 + s1 + s2 + s3 + s4 + s5 + lead_out
     x = np.arange(0.0, x_end + spacing / 2, spacing)
     y = np.array([offset * (blended_ramp(xi - (x0 + s1), s2, corner_sigma)
                             - blended_ramp(xi - (x0 + s1 + s2 + s3), s4, corner_sigma)) for xi in x])
-    cones = [(x0, x0 + s1, 0.0, 1.1 * w + 0.25),
-             (x0 + s1 + s2, x0 + s1 + s2 + s3, offset, 1.2 * w + 0.25),
-             (x0 + s1 + s2 + s3 + s4, x0 + s1 + s2 + s3 + s4 + s5, 0.0, 1.3 * w + 0.25)]
-    return Road(x, y), cones
+    x.flags.writeable = y.flags.writeable = False
+    return x, y
 
 
 def straight(length=2000.0, spacing=1.0):

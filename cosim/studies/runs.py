@@ -99,7 +99,11 @@ def cached_run(spec: RunSpec, fmu_dir: Path, cache_dir: Path = DEFAULT_CACHE) ->
 
 def run_one(spec: RunSpec, fmu_dir: str) -> dict:
     """One simulation in memory (no files, no plots): status, message, metrics."""
-    summary = run.run(spec.load(), None, fmu_dir=Path(fmu_dir), vehicle_file=spec.vehicle, plots=False)
+    return result_of(run.run(spec.load(), None, fmu_dir=Path(fmu_dir), vehicle_file=spec.vehicle, plots=False))
+
+
+def result_of(summary: dict) -> dict:
+    """What the cache keeps of a run's summary."""
     return {"status": summary["status"], "message": summary.get("message", ""),
             "metrics": summary["metrics"], "wall_seconds": summary.get("wall_seconds")}
 
@@ -326,15 +330,24 @@ class Batch:
         return [f.result() for f in futures]
 
     def run_into(self, jobs: list[tuple[RunSpec, Path, bool]]) -> list[dict]:
-        """(spec, output folder, plots) runs written to their folders, uncached (the report's
-        time series), on the local workers side by side; in this process with a scheduler,
-        whose workers may not see the folders. Their summaries, in order."""
+        """(spec, output folder, plots) runs written to their folders (the report's time series),
+        always computed, on the local workers side by side; in this process with a scheduler,
+        whose workers may not see the folders. Their summaries, in order; their results are
+        cached like submitted runs'."""
         if self._closed:
             raise RuntimeError("the batch is closed: no run can be submitted")
         if self.pool is None:
-            return [run_into(spec, str(out), self.fmu_dir, plots) for spec, out, plots in jobs]
-        futures = [self.pool.submit(run_into, spec, str(out), self.fmu_dir, plots) for spec, out, plots in jobs]
-        return [f.result() for f in futures]
+            summaries = [run_into(spec, str(out), self.fmu_dir, plots) for spec, out, plots in jobs]
+        else:
+            futures = [self.pool.submit(run_into, spec, str(out), self.fmu_dir, plots) for spec, out, plots in jobs]
+            summaries = [f.result() for f in futures]
+        # the same simulation as the spec's in-memory run (files and plots change no number): a
+        # later submit of the spec finds it in the cache instead of computing it again
+        for (spec, _, _), summary in zip(jobs, summaries):
+            result = result_of(summary)
+            if result["status"] in CACHEABLE:
+                self.cache.put(spec.key(self.build), result)
+        return summaries
 
     def _tick(self, total: int = 0, done: int = 0):
         if not self._progress:

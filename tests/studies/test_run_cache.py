@@ -7,7 +7,7 @@ import shutil
 import pytest
 
 from cosim.studies import runs
-from cosim.studies.runs import Batch, RunCache, RunSpec
+from cosim.studies.runs import Batch, RunCache, RunSpec, run_one
 
 ROAD = "x,y\n0,0\n50,0\n100,0.5\n150,1.0\n300,1.0\n"
 SCENARIO = """[scenario]
@@ -131,15 +131,22 @@ def test_bad_input_found_in_a_worker_reaches_the_caller_whole_and_nothing_waits_
         assert batch.run([RunSpec(str(user_scenario))])[0]["status"] == "ok"     # the pool still works
 
 
-def test_runs_into_folders_go_to_the_workers_and_come_back_in_order_uncached(user_scenario, fmu_dir, tmp_path):
+def test_runs_into_folders_go_to_the_workers_in_order_and_are_never_computed_twice(user_scenario, fmu_dir, tmp_path):
     """The report's time-series runs (Batch.run_into): written by the workers side by side,
-    each summary beside its own folder's results, nothing put in the run cache."""
+    each summary beside its own folder's results. Their results go into the run cache, so the
+    same spec submitted afterwards (a claim's run that is also a figure's) is not computed again,
+    and what the cache serves is what computing it in memory gives."""
     jobs = [(RunSpec(str(user_scenario), (f"driver.u_cc={u}",)), tmp_path / f"run_{u}", False) for u in (0.0, 0.5)]
     with Batch(fmu_dir, tmp_path / "cache", workers=2, progress=False) as batch:
         summaries = batch.run_into(jobs)
-        assert batch.computed == 0 and not list((tmp_path / "cache").glob("*.json"))
+        assert batch.computed == 0 and len(list((tmp_path / "cache").glob("*.json"))) == 2
+        served = batch.run([spec for spec, _, _ in jobs])
+        assert (batch.computed, batch.cached) == (0, 2)
     for (_, out, _), summary in zip(jobs, summaries):
         assert summary["status"] == "ok"
         assert (out / "results.csv").stat().st_size > 0
         assert json.loads((out / "summary.json").read_text())["parameters"]["driver"]["u_cc"] == summary["parameters"]["driver"]["u_cc"]
     assert [s["parameters"]["driver"]["u_cc"] for s in summaries] == [0.0, 0.5]
+    computed = run_one(jobs[1][0], str(fmu_dir))
+    assert served[1]["metrics"] == computed["metrics"] == summaries[1]["metrics"]
+    assert served[1]["metrics"]["J_MW"] > 0

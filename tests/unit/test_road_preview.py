@@ -79,3 +79,17 @@ def test_preview_prediction_matches_the_linear_bicycle_for_a_held_steering_angle
     z = solve_ivp(f, (0, 0.2), [0.1, 0.05, 0, 0], rtol=1e-11, atol=1e-12).y[:, -1]
     X, Y, psi = pc.predicted_pose(0.0, 0.0, 0.0, 0.1, 0.05, 0.5)
     assert (Y, psi) == pytest.approx((z[3], z[2]), rel=1e-8)
+
+
+def test_the_iso_centre_line_is_computed_once_per_geometry_and_each_road_searches_on_its_own():
+    """A worker sets up hundreds of runs on the same road: the centre line is shared, read-only,
+    and every Road keeps its own search position (two drivers in one process must not meet)."""
+    a, cones_a = iso3888_1(1.85, 20.0)
+    b, cones_b = iso3888_1(1.85, 20.0)
+    assert a.x_array is b.x_array and a is not b and cones_a == cones_b
+    with pytest.raises(ValueError):
+        a.y_array[0] = 1.0
+    a.errors(100.0, 3.0, 0.0)
+    assert a._hint > 0 and b._hint == 0
+    wider, _ = iso3888_1(2.0, 20.0)
+    assert wider.y_array.max() == pytest.approx(3.5 + 0.05 * 2.0) and a.y_array.max() == pytest.approx(3.5 + 0.05 * 1.85)

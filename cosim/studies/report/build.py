@@ -45,10 +45,11 @@ def build(out: Path, batch: Batch) -> dict:
         optima[name] = optimize.run(spec, batch)
         optimize.write(spec, optima[name], out / f"optimize_{name}")
     steering_feel = feel.build(out, batch, optima["steering"])
+    series = figure_data(out, batch)          # before the claims: most claim runs are figure runs too
     runs = dict(zip(CLAIM_RUNS, batch.run([RunSpec(n) for n in CLAIM_RUNS])))
     verdicts = claims.evaluate({"table6": rows, "optima": optima, "runs": runs})
     bode = [tyre_figure(out)] + bode_figures(out)
-    figures = overlay_figures(figure_data(out, batch), out)
+    figures = overlay_figures(series, out)
     cells, counts = compare_table6(table6, rows)
     wall = time.perf_counter() - t0
     report = {"verdicts": verdicts, "counts": counts, "cells": cells, "optima": optima, "bode": bode,
