@@ -9,6 +9,7 @@ import hashlib
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
 
 from fmpy import extract, read_model_description
@@ -26,19 +27,19 @@ def _unzipped(path: Path) -> str:
     shared library of a pythonfmu FMU must never be unloaded (dlclose corrupts the embedded
     interpreter's heap: PythonFMU #213/#228, FMPy #147), so its instances reuse the one loaded
     copy, and a folder per process would be left behind by every killed worker. The folder is
-    named by the file's sha256 and appears whole (extracted beside it, then renamed)."""
+    named by the file's sha256 and appears whole (extracted beside it, then renamed).
+
+    Every rebuild of an FMU is new content: a folder no process has used for UNUSED_DAYS
+    (its mtime, renewed at every instantiation) is removed when another one is extracted."""
     st = path.stat()
     key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
     if key not in _UNZIPPED:
         digest = file_digest(path)[:20]            # the summary's sha256: each FMU read once
-        root = Path(tempfile.gettempdir()) / f"nms-cosim-{os.getuid() if hasattr(os, 'getuid') else 'user'}" / "fmus"
+        root = extraction_root()
         target = root / f"{path.stem}-{digest}"
         if not target.is_dir():
             root.mkdir(parents=True, exist_ok=True)
-            for left in root.glob(".*.partial"):           # of a process killed while extracting
-                pid = left.name.rsplit(".", 2)[-2]
-                if pid.isdigit() and not _alive(int(pid)):
-                    shutil.rmtree(left, ignore_errors=True)
+            _prune(root)
             partial = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=f".{os.getpid()}.partial", dir=root))
             try:
                 extract(str(path), unzipdir=str(partial))
@@ -49,7 +50,42 @@ def _unzipped(path: Path) -> str:
             finally:
                 shutil.rmtree(partial, ignore_errors=True)
         _UNZIPPED[key] = str(target)
+    try:
+        os.utime(_UNZIPPED[key])               # in use: not pruned
+    except OSError:
+        pass
     return _UNZIPPED[key]
+
+
+UNUSED_DAYS = 7
+
+
+def extraction_root() -> Path:
+    uid = os.getuid() if hasattr(os, "getuid") else "user"
+    return Path(tempfile.gettempdir()) / f"nms-cosim-{uid}" / "fmus"
+
+
+def _prune(root: Path):
+    """Remove what no process needs: the partial extraction of a process killed while
+    extracting, and folders unused for UNUSED_DAYS."""
+    for left in root.glob(".*.partial"):
+        pid = left.name.rsplit(".", 2)[-2]
+        if pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(left, ignore_errors=True)
+    old = time.time() - UNUSED_DAYS * 86400
+    for folder in root.iterdir():
+        try:
+            unused = not folder.name.startswith(".") and folder.is_dir() and folder.stat().st_mtime < old
+        except OSError:
+            continue
+        if unused:
+            # renamed away first: a process that takes it up in this moment extracts it anew
+            doomed = root / f".{folder.name}.{os.getpid()}.partial"
+            try:
+                os.rename(folder, doomed)
+            except OSError:
+                continue
+            shutil.rmtree(doomed, ignore_errors=True)
 
 
 _DIGESTS: dict[tuple, str] = {}

@@ -190,3 +190,31 @@ def test_the_time_series_is_allocated_once_for_the_rows_it_expects(fmus):
     grown = TimeSeries(rows=16)                   # an estimate too small: it doubles, nothing is lost
     Execution(system(fmus), FixedStepAlgorithm(H), H, observers=[grown]).run(until=1.0)
     assert np.array_equal(grown.rows, series.rows)
+
+
+def test_extracted_fmus_unused_for_a_week_are_removed_when_another_is_extracted(fmus, tmp_path, monkeypatch):
+    """Every rebuild of an FMU is new content and a new shared extraction: the ones no process
+    has instantiated for UNUSED_DAYS go, and so does the partial extraction of a dead process;
+    folders in use (touched at every instantiation) stay."""
+    import os
+    import time
+    from pathlib import Path
+    root = tmp_path / "fmus"
+    monkeypatch.setattr(slave_module, "extraction_root", lambda: root)
+    monkeypatch.setattr(slave_module, "_UNZIPPED", {})
+    root.mkdir()
+    week_ago = time.time() - (slave_module.UNUSED_DAYS + 1) * 86400
+    stale, recent = root / "DriverNMS-0000", root / "DriverNMS-1111"
+    dead = root / ".DriverNMS-2222.abc.999999999.partial"
+    for folder in (stale, recent, dead):
+        (folder / "resources").mkdir(parents=True)
+    os.utime(stale, (week_ago, week_ago))
+    in_use = slave_module._unzipped(fmus["Ramp"])               # extracted: the stale one goes
+    assert sorted(p.name for p in root.iterdir()) == sorted([recent.name, Path(in_use).name])
+    os.utime(in_use, (week_ago, week_ago))
+    assert slave_module._unzipped(fmus["Ramp"]) == in_use         # used again: its mtime is renewed
+    assert os.stat(in_use).st_mtime > week_ago + 86400
+    slave_module._unzipped(fmus["Integrator"])
+    assert Path(in_use).is_dir() and recent.is_dir()
+    ex = Execution(system(fmus), FixedStepAlgorithm(H), H)
+    assert ex.run(until=0.1).status == "ok"
