@@ -262,9 +262,10 @@ class DriverStepper:
         self.h_last = h                   # spacing of the last two input samples (slopes)
         p = driver.p
         self._discretise(h)
-        self.zd = [0.0] * driver.desired_path.n_states
+        n = driver.desired_path.n_states
+        self.zd_u = np.zeros(n + 2)       # desired-path states, then its input p and slope for the step
         self.xa = [0.0] * 4
-        self.yd = (driver.desired_path.C @ np.zeros(len(self.zd))).tolist()   # desired-path outputs at t_k
+        self.yd = (driver.desired_path.C @ np.zeros(n)).tolist()   # desired-path outputs at t_k
         self.visual = DelayLine(p["tau_visual"], h) if driver.visual_delay == "transport" else None
         if driver.perception is not None:
             self.zp = [0.0] * driver.perception.n_states
@@ -326,10 +327,10 @@ class DriverStepper:
         self.prev_p = p_k
         # 2. visual lag + inverse internal model, exact over the step: states and outputs at t_k+1
         yd0 = self.yd
-        zd = self.desired.advance(self.zd + [p0, dp])
-        n = len(self.zd)
-        self.zd, self.yd = zd[:n], zd[n:]
-        yd1 = self.yd
+        zd_u = self.zd_u
+        zd_u[-2] = p0
+        zd_u[-1] = dp
+        yd1 = self.yd = self.desired.advance_in_place(zd_u)
         out["sw_angle_desired"], out["T_feedforward"], out["preview_angle"] = yd1[0], yd1[1], p_k
         # 3. held plant measurements, extrapolated
         if self.prev_sw is None:

@@ -78,6 +78,15 @@ class RampHoldDiscretisation:
         """[x_{k+1}..., y_{k+1}..., extra...] as floats from the sequence [x_k, u_k, du_dt]."""
         return self._fused.dot(x_u_du).tolist()
 
+    def advance_in_place(self, x_u_du: np.ndarray) -> list:
+        """The same product for a float array [x_k, u_k, du_dt] whose state part becomes x_{k+1};
+        returns [y_{k+1}..., extra...] as floats. For a block whose states nothing else reads:
+        turning many states into a list and back costs more than the product itself."""
+        r = self._fused.dot(x_u_du)
+        n = self.Phi.shape[0]
+        x_u_du[:n] = r[:n]
+        return r[n:].tolist()
+
 
 class DelayLine:
     """Transport delay of a signal sampled every macro step h (spinal, GTO, correction,

@@ -76,3 +76,8 @@ def test_advance_gives_the_states_and_the_outputs_at_the_step_end_from_one_produ
     assert r[:3] == pytest.approx(x1, rel=1e-13, abs=1e-15)
     assert r[3:7] == pytest.approx(C @ x1 + D @ (u + h * du), rel=1e-12, abs=1e-14)
     assert r[7:] == pytest.approx(extra @ np.concatenate([x, u, du]), rel=1e-13)
+    # in place: the same product, the states written back into the vector, the rest returned
+    vector = np.concatenate([x, u, du])
+    rest = disc.advance_in_place(vector)
+    assert rest == r[3:] and vector[:3].tolist() == r[:3]
+    assert vector[3:].tolist() == np.concatenate([u, du]).tolist()
