@@ -14,7 +14,8 @@ measured in one run.
      from outside around subprocess.run, against the wall_seconds of its own Execution.run
      (its summary.json): process / execution, and the start-up overhead process - execution
      (interpreter, imports, checks, costs from the run cache, writing, exit), with Python's
-     default bytecode cache even where PYTHONDONTWRITEBYTECODE is set (the header says so)
+     default bytecode cache even where PYTHONDONTWRITEBYTECODE is set (the header says so);
+     and a bare process importing numpy, fmpy and lxml only: the overhead that is not ours
 (2)  the same Execution (same CONNECTIONS, instance names, manipulators, step, duration and
      output interval) stepping three trivial pythonfmu FMUs with the ports of ours and a
      do_step that does nothing: the FMI-call floor. Two variants: plain pythonfmu
@@ -267,6 +268,15 @@ class Bench:
         shutil.rmtree(out, ignore_errors=True)
         return wall, execution
 
+    def libraries(self) -> float:
+        """Wall of a bare process that imports only the libraries a run cannot do without (numpy,
+        fmpy with its FMI 2 module and lxml, which it parses model descriptions with): the part of
+        the start-up overhead that is not ours."""
+        cmd = [sys.executable, "-c", "import numpy, fmpy, fmpy.fmi2, lxml.etree"]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, cwd=ROOT, env=self.env, check=True)
+        return time.perf_counter() - t0
+
     def reference(self):
         from cosim.nms.reference import MonolithicReference
         t0 = time.perf_counter()
@@ -377,7 +387,7 @@ def main(argv=None):
         # process computes the reference run of dlc_80's costs into the run cache
         bench.ours(), bench.floor("plain"), bench.floor("thin"), bench.runner(), bench.process()
 
-        keys = ("ours", "floor", "thin", "runner", "process", "execution", "ours0", "floor0", "thin0")
+        keys = ("ours", "floor", "thin", "runner", "process", "execution", "libraries", "ours0", "floor0", "thin0")
         times = {k: [] for k in keys}
         for _ in range(repeat):
             times["ours"].append(bench.ours())
@@ -388,6 +398,7 @@ def main(argv=None):
             process, execution = bench.process()
             times["process"].append(process)
             times["execution"].append(execution)
+            times["libraries"].append(bench.libraries())
             times["thin"].append(bench.floor("thin"))
             times["thin0"].append(bench.floor("thin", duration=0.0))
         med = {k: statistics.median(v) for k, v in times.items()}
@@ -433,6 +444,9 @@ def main(argv=None):
           f"ours {med['ours0']:.3f} s, floor {med['floor0']:.3f} s, floor' {med['thin0']:.3f} s")
     print(f"start-up overhead of the process (process - its execution): median {statistics.median(overheads):.3f} s, "
           f"runs {fmt_runs(overheads)}")
+    print(f"  of which not ours: a bare process importing numpy, fmpy, fmpy.fmi2 and lxml takes {med['libraries']:.3f} s "
+          f"(runs {fmt_runs(times['libraries'])}); process / execution can be no lower than "
+          f"{(med['execution'] + med['libraries']) / med['execution']:.2f} at this execution")
     per = 1e6 / (n_steps * len(MODELS))
     print("us per FMU step = wall / (steps x 3 FMUs), each step = exchange + record + 3 do_step:")
     for label, key in (("ours", "ours"), ("floor", "floor"), ("floor'", "thin")):
@@ -513,7 +527,8 @@ def main(argv=None):
             "runner_over_execution": med["runner"] / med["ours"],
             "process_over_execution": statistics.median(process_ratios),
             "process_seconds": med["process"], "execution_seconds": med["execution"],
-            "startup_overhead_seconds": statistics.median(overheads),
+            "startup_overhead_seconds": statistics.median(overheads), "libraries_process_seconds": med["libraries"],
+            "process_over_execution_lowest_possible": (med["execution"] + med["libraries"]) / med["execution"],
             "process_over_execution_runs": process_ratios, "startup_overhead_seconds_runs": overheads,
             "sweep": sweep_spec.name, "sweep_runs": sw["runs"], "sweep_cells": sw["cells"],
             "sweep_1_worker_seconds": sw["one_worker_seconds"], "sweep_2_workers_seconds": sw["workers_seconds"],
