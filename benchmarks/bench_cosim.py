@@ -174,7 +174,7 @@ def build_trivial(tmp: Path, variant: str, fmu_dir: Path) -> dict:
     thin (ThinSlave accessors)."""
     from pythonfmu.builder import FmuBuilder
     accessors = "" if variant == "plain" else _methods_source(
-        FMUS_SRC / "fmu_base.py", "ThinSlave", ("get_real", "set_real", "_real_names"))
+        FMUS_SRC / "fmu_base.py", "ThinSlave", ("get_real", "set_real", "_real_names", "_not_real"))
     src, out = tmp / f"src_{variant}", tmp / f"fmus_{variant}"
     src.mkdir()
     paths = {}

@@ -94,21 +94,39 @@ class ThinSlave(Fmi2Slave):
                                         initial=None, description=description))
 
     # pythonfmu calls these for every fmi2GetReal / fmi2SetReal: plain attribute access by
-    # value reference instead of the per-variable getter and setter closures.
+    # value reference instead of the per-variable getter and setter closures. A value reference
+    # that is not a Real variable's is refused, as pythonfmu's own accessors refuse it.
     def get_real(self, vrs):
-        names, d = self._real_names(), self.__dict__
-        return [d[names[vr]] for vr in vrs]
+        try:
+            names = self._names_by_vr
+        except AttributeError:
+            names = self._real_names()
+        d = self.__dict__
+        try:
+            return [d[names[vr]] for vr in vrs]
+        except KeyError:
+            raise TypeError(self._not_real(vrs)) from None
 
     def set_real(self, vrs, values):
-        names, d = self._real_names(), self.__dict__
-        for vr, value in zip(vrs, values):
-            d[names[vr]] = value
+        try:
+            names = self._names_by_vr
+        except AttributeError:
+            names = self._real_names()
+        d = self.__dict__
+        try:
+            for vr, value in zip(vrs, values):
+                d[names[vr]] = value
+        except KeyError:
+            raise TypeError(self._not_real(vrs)) from None
 
     def _real_names(self):
-        names = self.__dict__.get("_names_by_vr")
-        if names is None:
-            names = self._names_by_vr = {vr: v.local_name for vr, v in self.vars.items()}
+        """value reference -> attribute name of every Real variable, made at the first access."""
+        names = self._names_by_vr = {vr: v.local_name for vr, v in self.vars.items() if isinstance(v, Real)}
         return names
+
+    def _not_real(self, vrs) -> str:
+        bad = next(vr for vr in vrs if vr not in self._names_by_vr)
+        return f"{self.modelName}: valueReference {bad} is not a Real variable of this FMU"
 
     # FMU state: the whole instance, so that a restored or deserialised FMU continues exactly
     def _get_fmu_state(self):

@@ -124,6 +124,19 @@ def test_a_step_beyond_the_validated_limit_is_an_error_that_names_it(fmu_dir, mo
     slave.close()
 
 
+def test_a_value_reference_that_is_not_a_real_is_refused_by_get_and_set_real(fmu_dir):
+    """A Boolean's value reference in fmi2GetReal was read as 1.0 with status OK; it is refused,
+    naming the reference, as pythonfmu refuses it."""
+    for access in ("getReal", "setReal"):
+        slave = started(fmu_dir, "DriverNMS", name=access)
+        vr = slave.variables["enable_reflexes"].valueReference
+        with pytest.raises(FMICallException) as err:
+            slave.fmu.getReal([vr]) if access == "getReal" else slave.fmu.setReal([vr], [0.0])
+        assert err.value.status >= 3
+        assert f"valueReference {vr} is not a Real variable" in slave.first_error()
+        slave.close()
+
+
 def test_a_non_finite_output_is_an_error_that_names_it(fmu_dir):
     slave = started(fmu_dir, "VehicleBicycle")
     slave.fmu.setReal([slave.variables["delta_front"].valueReference], [float("nan")])

@@ -36,3 +36,25 @@ def test_a_step_computed_from_nanosecond_times_is_not_a_change_but_a_real_change
     slave.stepper_for(2e-3, 1.0, Stepper, None)
     slave.stepper_for(2e-3 * (1 + 1e-12), 1.0, Stepper, None)
     assert stepper.retimed == [2e-3]
+
+
+def test_real_access_by_value_reference_refuses_a_variable_that_is_not_real():
+    """fmi2GetReal / fmi2SetReal reach get_real / set_real with the host's value references: a Real
+    is read and written as its attribute, an Integer, Boolean or String reference is refused (as
+    pythonfmu's own accessors refuse it), never read or written as if it were a Real."""
+    import pytest
+    slave = Slave(instance_name="x")
+    slave.add_parameters({})
+    slave.add_inputs({"u": "an input"})
+    slave.add_outputs({"y": "an output"})
+    slave.add_switch("on", True, "a Boolean")
+    slave.add_choice("mode", "a", "a String", ("a", "b"))
+    vr = {v.name: vr for vr, v in slave.vars.items()}
+    slave.set_real([vr["u"], vr["y"]], [1.5, -2.0])
+    assert slave.get_real([vr["y"], vr["u"]]) == [-2.0, 1.5]
+    for name in ("on", "mode", "mode_enum"):
+        with pytest.raises(TypeError, match=f"valueReference {vr[name]} is not a Real"):
+            slave.get_real([vr["u"], vr[name]])
+        with pytest.raises(TypeError, match=f"valueReference {vr[name]} is not a Real"):
+            slave.set_real([vr[name]], [1.0])
+    assert (slave.on, slave.mode, slave.mode_enum) == (True, "a", 0)
