@@ -49,6 +49,13 @@ def _enumerations_of(wrapper_module, model: str) -> dict:
     return {enum: items for enum, (_, _, items) in slave.enumerations.items()}
 
 
+def _real_starts_of(wrapper_module, model: str) -> dict:
+    """name -> the value a Real variable of the FMU starts with (its attribute on a new instance)."""
+    from pythonfmu import Real
+    slave = getattr(wrapper_module, model)(instance_name="build")
+    return {v.name: float(getattr(slave, v.local_name)) for v in slave.vars.values() if isinstance(v, Real)}
+
+
 def _units_of(wrapper_module) -> dict:
     from nms_models import parameters as P
     units = {name: p.unit for table in (P.VEHICLE, P.STEERING, P.DRIVER, P.PREVIEW) for name, p in table.items()}
@@ -57,9 +64,12 @@ def _units_of(wrapper_module) -> dict:
     return units
 
 
-def complete_model_description(fmu: Path, units: dict, enumerations: dict):
+def complete_model_description(fmu: Path, units: dict, enumerations: dict, real_starts: dict):
     """Add unit attributes, UnitDefinitions, the Enumeration types of the <name>_enum
-    parameters (declared Integer by pythonfmu) and InitialUnknowns to modelDescription.xml."""
+    parameters (declared Integer by pythonfmu) and InitialUnknowns to modelDescription.xml, and
+    write each Real start value exactly: pythonfmu writes 16 significant digits, and a double
+    needs 17 to come back the same (Table 2's r_swr came back 1 ulp off, so an importer that sets
+    the declared starts ran another car than the FMU's own defaults)."""
     with zipfile.ZipFile(fmu) as z:
         members = {n: z.read(n) for n in z.namelist()}
     root = ET.fromstring(members["modelDescription.xml"])
@@ -71,6 +81,8 @@ def complete_model_description(fmu: Path, units: dict, enumerations: dict):
         if real is not None and unit and unit != "1":
             real.set("unit", unit)
             used.add(unit)
+        if real is not None and real.get("start") is not None:
+            real.set("start", repr(real_starts[sv.get("name")]))
         if sv.get("name") in enumerations:
             integer = sv.find("Integer")
             integer.tag = "Enumeration"
@@ -232,7 +244,8 @@ def _build(out: Path, loader: bool) -> list[Path]:
             try:
                 wrapper_module = _load(script, f"_units_{model}")
                 complete_model_description(Path(fmu), _units_of(wrapper_module),
-                                           _enumerations_of(wrapper_module, model))
+                                           _enumerations_of(wrapper_module, model),
+                                           _real_starts_of(wrapper_module, model))
             finally:
                 sys.path.remove(str(Path(tmp)))
             if library is not None:

@@ -45,6 +45,19 @@ def test_model_descriptions_declare_state_variable_steps_and_the_default_experim
         assert (float(ex.startTime), float(ex.stopTime), float(ex.stepSize)) == (0.0, 1.0, 1e-3)
 
 
+@pytest.mark.parametrize("model", MODELS)
+def test_every_declared_real_start_is_the_value_the_fmu_starts_with(fmu_dir, model):
+    """pythonfmu writes 16 significant digits; a double needs 17: r_swr was declared 1 ulp off its
+    value, so a host that sets the declared start values ran another car than the FMU's defaults."""
+    slave = Slave("x", fmu_dir / f"{model}.fmu")
+    declared = {v.name: float(v.start) for v in slave.md.modelVariables if v.type == "Real" and v.start is not None}
+    slave.instantiate()
+    got = slave.fmu.getReal([slave.variables[n].valueReference for n in declared])
+    assert dict(zip(declared, got)) == declared
+    assert model != "SteeringSystem" or "r_swr" in declared
+    slave.close()
+
+
 def test_fmpy_without_arguments_runs_the_default_experiment(fmu_dir, tmp_path, monkeypatch):
     """Before, FMPy's CLI picked 70 ms for DriverNMS alone and got sw_angle 3.1e9 rad with
     status OK; now the DefaultExperiment gives 1 s at 1 ms."""
@@ -132,8 +145,9 @@ def test_a_value_reference_that_is_not_a_real_is_refused_by_get_and_set_real(fmu
         vr = slave.variables["enable_reflexes"].valueReference
         with pytest.raises(FMICallException) as err:
             slave.fmu.getReal([vr]) if access == "getReal" else slave.fmu.setReal([vr], [0.0])
-        assert err.value.status >= 3
+        assert err.value.status == 4                      # fmi2Fatal, as pythonfmu's own accessors
         assert f"valueReference {vr} is not a Real variable" in slave.first_error()
+        slave.healthy = False      # as the master marks it: after fmi2Fatal no call, not even a free
         slave.close()
 
 
