@@ -2,8 +2,10 @@
 
 A run is a RunSpec (scenario + --set overrides + step). Its cache key covers every input that
 can change its result: the scenario file's text, the content of a road CSV it uses, the
-overrides, the step, the FMU build (the bytes of the three FMUs) and the source of the code
-that sets up, runs and measures it (cosim/master, cosim/nms, nms_models). A rerun or a sweep that was
+overrides as they act (an INSTANCE.PARAM override that sets the value the run has anyway, such
+as a sweep's reference value, is none: that simulation is computed once), the step, the FMU
+build (the bytes of the three FMUs) and the source of the code that sets up, runs and measures
+it (cosim/master, cosim/nms, nms_models). A rerun or a sweep that was
 killed resumes without recomputing anything it finished; a changed cost definition or road
 file is computed anew. Each entry is written atomically (temporary file + rename): a kill
 never leaves half an entry; an entry of the wrong shape is recomputed. Only what a simulation
@@ -63,7 +65,10 @@ class RunSpec:
         scenario.set_numerics(sc, step=self.step)
         return sc
 
-    def key(self, build: str) -> str:
+    def key(self, build: str, defaults: dict | None = None) -> str:
+        """defaults: instance -> {parameter: start value} of the FMUs (fmu_defaults); with them,
+        overrides that change no value the run uses (a sweep's reference value, the scenario's
+        own value) give the key of the run without them: the same simulation is computed once."""
         sc = self.load()
         road = sc.experiment.road
         driver_road = sc.parameters.values["driver"].get("road", road)
@@ -72,9 +77,42 @@ class RunSpec:
         if self.vehicle is not None:        # the mapping file's text and the bytes of its FMU
             swap = load_vehicle_swap(self.vehicle)
             vehicle = [swap.path.read_text(), run.file_digest(swap.instance.fmu)]
-        blob = json.dumps([sc.file.read_text(), sorted(roads), sorted(self.sets), self.step, build, code_id()]
+        sets = sorted(self.sets) if defaults is None or self.vehicle is not None else self.acting_sets(sc, defaults)
+        blob = json.dumps([sc.file.read_text(), sorted(roads), sets, self.step, build, code_id()]
                           + ([vehicle] if vehicle else []))
         return hashlib.sha256(blob.encode()).hexdigest()[:24]
+
+    def acting_sets(self, sc: scenario.Scenario, defaults: dict) -> list[str]:
+        """The overrides as they act on the run (sc: this spec loaded): the scenario.KEY ones as
+        written and in their order (each may change anything), then every start value that differs
+        from the one without any INSTANCE.PARAM override (the scenario's, else the FMU's)."""
+        scenario_sets = [s for s in self.sets if s.partition(".")[0].strip() == "scenario"]
+        if len(scenario_sets) == len(self.sets):
+            return scenario_sets
+        base = scenario.load(self.scenario)
+        scenario.apply_overrides(base, scenario_sets)
+        acting = []
+        for inst, values in sc.parameters.values.items():
+            for name, value in values.items():
+                before = base.parameters.values[inst].get(name, defaults.get(inst, {}).get(name, _UNSET))
+                if not _same_value(value, before):
+                    acting.append(f"{inst}.{name}={value!r}")
+        return scenario_sets + sorted(acting)
+
+
+_UNSET = object()
+
+
+def _same_value(a, b) -> bool:
+    """Equal as start values: numbers by value (a TOML 1 is the FMU's 1.0), else equal and of one type."""
+    numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (a, b))
+    return float(a) == float(b) if numbers else (type(a) is type(b) and a == b)
+
+
+@functools.lru_cache(maxsize=8)
+def fmu_defaults(fmu_dir: str, build: str) -> dict:
+    """instance -> {parameter: start value} of the FMUs of a build, from their model descriptions."""
+    return {inst: Slave(inst, wiring.fmu_path(Path(fmu_dir), inst)).parameter_values({}) for inst in wiring.INSTANCES}
 
 
 def fmu_build_id(fmu_dir: Path) -> str:
@@ -89,7 +127,8 @@ def fmu_build_id(fmu_dir: Path) -> str:
 def cached_run(spec: RunSpec, fmu_dir: Path, cache_dir: Path = DEFAULT_CACHE) -> dict:
     """One run in this process, through the cache (e.g. a scenario's reference run)."""
     cache = RunCache(cache_dir, "--cache")
-    key = spec.key(fmu_build_id(fmu_dir))
+    build = fmu_build_id(fmu_dir)
+    key = spec.key(build, fmu_defaults(str(Path(fmu_dir).resolve()), build))
     hit = cache.get(key)
     if hit is None:
         hit = run_one(spec, str(fmu_dir))
@@ -201,6 +240,7 @@ class Batch:
                  scheduler: str | None = None, progress: bool = True):
         self.fmu_dir = str(Path(fmu_dir).resolve())
         self.build = fmu_build_id(self.fmu_dir)
+        self.defaults = fmu_defaults(self.fmu_dir, self.build)
         self.cache = RunCache(cache_dir, "--cache")
         self.computed = self.cached = 0
         self.uncached = 0                 # results the cache could not store
@@ -278,7 +318,7 @@ class Batch:
     def submit(self, spec: RunSpec) -> Future:
         if self._closed:
             raise RuntimeError("the batch is closed: no run can be submitted")
-        key = spec.key(self.build)
+        key = spec.key(self.build, self.defaults)
         with self._lock:
             if key in self._inflight:
                 return self._inflight[key]
@@ -346,7 +386,7 @@ class Batch:
         for (spec, _, _), summary in zip(jobs, summaries):
             result = result_of(summary)
             if result["status"] in CACHEABLE:
-                self.cache.put(spec.key(self.build), result)
+                self.cache.put(spec.key(self.build, self.defaults), result)
         return summaries
 
     def _tick(self, total: int = 0, done: int = 0):

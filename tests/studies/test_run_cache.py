@@ -7,6 +7,7 @@ import shutil
 import pytest
 
 from cosim.studies import runs
+from cosim.master import Slave
 from cosim.studies.runs import Batch, RunCache, RunSpec, run_one
 
 ROAD = "x,y\n0,0\n50,0\n100,0.5\n150,1.0\n300,1.0\n"
@@ -42,6 +43,42 @@ def test_the_key_changes_with_every_input_that_changes_a_result(user_scenario):
     user_scenario.write_text(SCENARIO)
     (user_scenario.parent / "road.csv").write_text(ROAD.replace("150,1.0", "150,1.2"))
     assert spec.key("build-1") != key                                           # road file content
+
+
+def test_overrides_that_change_no_value_give_the_key_of_the_run_without_them(user_scenario, fmu_dir):
+    """A sweep's reference value, the scenario's own value or an FMU's start value set again is
+    the same simulation: one key, computed once. An override that changes a value, the last of
+    two to the same parameter, and scenario.KEY overrides (as written, in order) still count."""
+    build = runs.fmu_build_id(fmu_dir)
+    defaults = runs.fmu_defaults(str(fmu_dir.resolve()), build)
+    T_prev = defaults["driver"]["T_prev"]
+
+    def key(*sets):
+        return RunSpec(str(user_scenario), sets).key(build, defaults)
+    plain = key()
+    assert key("driver.u_cc=0.0") == plain                                   # the scenario's value
+    assert key(f"driver.T_prev={T_prev!r}") == plain == key("driver.T_prev=0.2")   # the FMU's start value
+    assert key("driver.u_cc=0.5", "driver.u_cc=0.0") == plain                # the last one acts
+    assert key("driver.u_cc=0.5") != plain and key("driver.u_cc=0.0", "driver.u_cc=0.5") == key("driver.u_cc=0.5")
+    assert key("driver.T_prev=0.25") != plain
+    assert key("driver.enable_reflexes=true") == plain != key("driver.enable_reflexes=false")
+    assert key('scenario.duration=0.3') != plain                             # as written: never dropped
+    assert RunSpec(str(user_scenario), ("driver.u_cc=0.0",)).key(build) != plain     # without defaults: as written
+    # the premise: a model description's start value is the value the FMU starts with
+    for inst, values in defaults.items():
+        slave = Slave(inst, runs.wiring.fmu_path(fmu_dir, inst))
+        slave.instantiate()
+        slave.initialise({}, "test")
+        reals = [n for n, v in values.items() if isinstance(v, float)]
+        got = slave.fmu.getReal([slave.variables[n].valueReference for n in reals])
+        assert got == [values[n] for n in reals], inst
+        slave.close()
+
+
+def test_a_batch_computes_a_sweep_cell_at_the_reference_value_and_the_reference_once(user_scenario, fmu_dir, tmp_path):
+    with Batch(fmu_dir, tmp_path / "cache", workers=1, progress=False) as batch:
+        reference, cell = batch.run([RunSpec(str(user_scenario)), RunSpec(str(user_scenario), ("driver.u_cc=0.0",))])
+        assert batch.computed == 1 and cell == reference and reference["status"] == "ok"
 
 
 @pytest.mark.parametrize("module, old, new", [

@@ -36,6 +36,9 @@ def figure_data(out: Path, batch: Batch) -> dict:
 def build(out: Path, batch: Batch) -> dict:
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
+    # first: the figure runs are computed in any case (their time series), and their results then
+    # serve the sweeps' reference runs and the claims from the cache
+    series = figure_data(out, batch)
     table6 = sweep.load(str(resources.SWEEPS / "table6.toml"))
     rows = sweep.run(table6, batch)
     sweep.write(table6, rows, out / "table6")
@@ -45,7 +48,6 @@ def build(out: Path, batch: Batch) -> dict:
         optima[name] = optimize.run(spec, batch)
         optimize.write(spec, optima[name], out / f"optimize_{name}")
     steering_feel = feel.build(out, batch, optima["steering"])
-    series = figure_data(out, batch)          # before the claims: most claim runs are figure runs too
     runs = dict(zip(CLAIM_RUNS, batch.run([RunSpec(n) for n in CLAIM_RUNS])))
     verdicts = claims.evaluate({"table6": rows, "optima": optima, "runs": runs})
     bode = [tyre_figure(out)] + bode_figures(out)
