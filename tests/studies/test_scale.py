@@ -43,6 +43,9 @@ reference = 0.0
 """
 
 
+DISTINCT_RUNS = 7
+
+
 @pytest.fixture(scope="module")
 def small_sweep(tmp_path_factory):
     d = tmp_path_factory.mktemp("sweep")
@@ -70,12 +73,14 @@ def test_sweep_killed_midway_resumes_to_the_same_table(small_sweep, fmu_dir, tmp
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     done_before = len(list(cache.glob("*.json")))
-    assert 3 <= done_before < 9       # killed midway: 8 distinct cells + the reference run
+    # 8 cells + the reference run; the two cells at the reference values (u_cc 0, u_spin 0) are
+    # the reference run itself: 7 distinct simulations
+    assert 3 <= done_before < DISTINCT_RUNS           # killed midway
     resumed = cosim("sweep", str(small_sweep), "--out", str(out), "--cache", str(cache), "--fmus", str(fmu_dir),
                     "--workers", "1", "--no-progress")
     assert resumed.returncode == 0, resumed.stderr
     computed, cached = [int(w) for w in resumed.stdout.split() if w.isdigit()][1:3]
-    assert cached >= done_before and computed == 9 - cached
+    assert cached >= done_before and computed == DISTINCT_RUNS - cached
     clean = cosim("sweep", str(small_sweep), "--out", str(tmp_path / "clean"), "--cache", str(tmp_path / "c2"),
                   "--fmus", str(fmu_dir), "--no-progress")
     assert clean.returncode == 0, clean.stderr
@@ -95,5 +100,5 @@ def test_dask_local_cluster_gives_the_same_table_as_the_local_pool(small_sweep, 
                       dashboard_address=None) as cluster:
         with Batch(fmu_dir, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False) as batch:
             distributed = sweep.run(spec, batch)
-            assert batch.computed == 9
+            assert batch.computed == DISTINCT_RUNS
     assert distributed == local
