@@ -63,7 +63,7 @@ SWEEP_WORKERS = 2
 sys.path.insert(0, str(ROOT))
 import bench_sweep  # noqa: E402  (beside this file)
 import build_fmus  # noqa: E402
-from cosim.nms.wiring import MODEL_OF  # noqa: E402
+from cosim.nms.system.wiring import MODEL_OF    # noqa: E402
 from cosim.studies import sweep  # noqa: E402
 
 # instance -> (our model, wrapper source, physics module, stepper class)
@@ -202,8 +202,9 @@ def build_trivial(tmp: Path, variant: str, fmu_dir: Path) -> dict:
 class Bench:
     def __init__(self, fmu_dir: Path, tmp: Path):
         from cosim.master import Instance, SystemStructure
-        from cosim.nms import run, scenario
-        from cosim.nms.wiring import CONNECTIONS
+        from cosim.nms.system import run
+        from cosim.nms.scenarios import scenario
+        from cosim.nms.system.wiring import CONNECTIONS
         self.fmu_dir, self.tmp = fmu_dir, tmp
         self.sc = sc = scenario.load(SCENARIO)
         scenario.set_numerics(sc, step=STEP)
@@ -241,7 +242,7 @@ class Bench:
         return self._run(self.floors[variant], duration)
 
     def runner(self):
-        from cosim.nms import run
+        from cosim.nms.system import run
         self.runs += 1
         out = self.tmp / f"runner_{self.runs}"
         t0 = time.perf_counter()
@@ -278,7 +279,7 @@ class Bench:
         return time.perf_counter() - t0
 
     def reference(self):
-        from cosim.nms.reference import MonolithicReference
+        from cosim.nms.system.reference import MonolithicReference
         t0 = time.perf_counter()
         MonolithicReference(self.sc).run(self.duration, self.output_times)
         return time.perf_counter() - t0

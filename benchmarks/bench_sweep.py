@@ -16,7 +16,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from cosim.nms.run import DEFAULT_FMU_DIR  # noqa: E402
+from cosim.nms.system.run import DEFAULT_FMU_DIR    # noqa: E402
 from cosim.studies import sweep  # noqa: E402
 from cosim.studies.runs import Batch  # noqa: E402
 

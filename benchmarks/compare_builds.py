@@ -20,7 +20,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from cosim.master import Execution, FixedStepAlgorithm  # noqa: E402
-from cosim.nms import run, scenario  # noqa: E402
+from cosim.nms.system import run
+from cosim.nms.scenarios import scenario    # noqa: E402
 
 # (label, scenario, --set overrides, step): the driver's variants and delays, both tyre models,
 # imposed inputs and disturbances, three macro steps

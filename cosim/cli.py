@@ -122,14 +122,14 @@ def _batch_options(p):
 
 
 def _batch(args):
-    from .nms.run import DEFAULT_FMU_DIR
+    from .nms.system.run import DEFAULT_FMU_DIR
     from .studies.runs import DEFAULT_CACHE, Batch
     return Batch(Path(args.fmus) if args.fmus else DEFAULT_FMU_DIR, Path(args.cache) if args.cache else DEFAULT_CACHE,
                  workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
 
 
 def _dispatch(args) -> int:
-    from .master.outputs import OutputFolder, dumps
+    from .runner.outputs import OutputFolder, dumps
     if args.command == "build":
         sys.path.insert(0, str(resources.ROOT))      # build_fmus.py beside cosim/ (clone or site-packages)
         import build_fmus
@@ -137,7 +137,7 @@ def _dispatch(args) -> int:
             print(fmu)
         return 0
     if args.command == "simulate":
-        from .master import ssp
+        from .runner import ssp_run as ssp
         out = Path(args.out) if args.out else Path("results") / Path(args.ssp).stem
         summary = ssp.simulate(args.ssp, out, args.stop_time, args.step, args.output_interval,
                                allow_large=args.allow_large)
@@ -145,9 +145,9 @@ def _dispatch(args) -> int:
                          | {"out": str(out)}, indent=1))
         return _outcome(summary, out)
     if args.command == "identify":
-        from .nms.identify import identify_command
+        from .nms.vehicles.identify import identify_command
         return identify_command(args.vehicle, args.speed, write=not args.no_write)
-    from .nms import scenario as scenarios
+    from .nms.scenarios import scenario as scenarios
     if args.command == "list":
         found, problems = scenarios.list_scenarios()
         for name, thesis, description in found:
@@ -170,7 +170,7 @@ def _dispatch(args) -> int:
               f"computed, {stats[1]} from the cache, {time.perf_counter() - t0:.1f} s -> {args.out}")
         _warn_uncached(stats[2])
         return 0
-    from .nms import run
+    from .nms.system import run
     if args.command == "report":
         from .studies.report import build
         with _batch(args) as batch, OutputFolder(args.out, "--out", owned=build.OUTPUT_FILES) as folder:
@@ -186,7 +186,7 @@ def _dispatch(args) -> int:
     scenarios.set_numerics(sc, step=args.step, output_interval=args.output_interval,
                            allow_large=getattr(args, "allow_large", False))
     if args.command == "export":
-        from .nms.ssp_export import export
+        from .nms.system.ssp_export import export
         info = export(sc, Path(args.ssp), Path(args.fmus) if args.fmus else run.DEFAULT_FMU_DIR)
         print(dumps(info, indent=1))
         return 0

@@ -22,7 +22,8 @@ def fmu_dir(tmp_path_factory) -> Path:
 def run_scenario(fmu_dir, tmp_path_factory):
     """run_scenario(name, **overrides) -> (summary, results table); cached per arguments."""
     from cosim.master import read_results
-    from cosim.nms import run as nms_run, scenario
+    from cosim.nms.system import run as nms_run
+    from cosim.nms.scenarios import scenario
     cache = {}
 
     def run(name, step=None, sets=(), output_interval=None, vehicle_file=None):

@@ -9,18 +9,21 @@ A whole execution can be saved and restored (save_state / restore_state), also i
 execution of the same system: every FMU's serialised state and the step count.
 Errors become a RunResult: an observer's StopRun keeps its status, an FMU that refuses a call
 gives "failed" with that FMU's own first error message, an output that is NaN or infinite
-gives "failed" naming the instance, the port and the time (it is never observed). SIGINT or
-SIGTERM under interrupt.handled() end the run between two macro steps as "interrupted"
-(FMU code is never interrupted: interrupt.py). Bad input raises UserError before any FMU is
-instantiated.
+gives "failed" naming the instance, the port and the time (it is never observed). Bad input
+raises UserError before any FMU is instantiated.
+
+Stopping is the caller's policy, as in FMPy's simulate_fmu: step_finished(t) is asked before
+every macro step from t; False ends the run as "stopped", a StopRun it raises ends it with that
+status and message. fmu_calls() is a context manager entered around every stretch of FMU code
+(the tool defers signals there: cosim/runner/stopping.py).
 """
 from __future__ import annotations
 
 import math
 import time as wallclock
+from contextlib import nullcontext
 from dataclasses import dataclass
 
-from .. import interrupt
 from .algorithm import FixedStepAlgorithm, non_finite, raw
 from .errors import FmuCallFailed, StopRun, UserError
 from .slave import Slave
@@ -32,7 +35,7 @@ FMI_STATUS = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", 
 
 @dataclass
 class RunResult:
-    status: str            # ok | failed | interrupted | the status of an observer's StopRun
+    status: str            # ok | failed | stopped | the status of a StopRun (an observer's, step_finished's)
     message: str
     t_end: float
     wall_seconds: float
@@ -49,8 +52,10 @@ class ExecutionState:
 
 class Execution:
     def __init__(self, system: SystemStructure, algorithm: FixedStepAlgorithm,
-                 output_interval: float | None = None, manipulators=(), observers=()):
+                 output_interval: float | None = None, manipulators=(), observers=(),
+                 step_finished=None, fmu_calls=nullcontext):
         self.system, self.algorithm = system, algorithm
+        self.step_finished, self.fmu_calls = step_finished, fmu_calls
         h = algorithm.h
         self.every = max(1, int(round((output_interval or h) / h)))
         self.manipulators, self.observers = list(manipulators), list(observers)
@@ -61,7 +66,7 @@ class Execution:
         for m in self.manipulators:
             self.resolve(m.instance, m.port, ("input",))
         for name, inst in system.instances.items():
-            self.slaves[name].check_start_values(inst.start_values, inst.where)
+            self.slaves[name].model.check_start_values(inst.start_values, inst.where, name)
         self.k, self.result = 0, None
         self._wall0 = None
 
@@ -71,7 +76,7 @@ class Execution:
         inst = self.system.instances[instance]
         p = inst.port(port)
         field = f"{instance}.ports.{port}" if inst.ports else f"{instance}.{port}"
-        self.slaves[instance].variable(p.variable, causality, inst.where, field)
+        self.slaves[instance].model.variable(p.variable, causality, inst.where, field)
         return p
 
     def recorded_columns(self):
@@ -79,7 +84,7 @@ class Execution:
         columns, plan = [], {}
         for name, inst in self.system.instances.items():
             port_of = {p.variable: (port, p) for port, p in inst.ports.items()}
-            outs = self.slaves[name].outputs()
+            outs = self.slaves[name].model.outputs()
             factors, offsets = [], []
             for var in outs:
                 port, p = port_of.get(var, (var, None))
@@ -91,7 +96,7 @@ class Execution:
 
     def parameter_values(self) -> dict:
         """instance -> every FMU parameter with the value this execution uses."""
-        return {name: self.slaves[name].parameter_values(inst.start_values)
+        return {name: self.slaves[name].model.parameter_values(inst.start_values)
                 for name, inst in self.system.instances.items()}
 
     @property
@@ -106,7 +111,7 @@ class Execution:
             slave.instantiate()
         for name, slave in self.slaves.items():
             inst = self.system.instances[name]
-            slave.initialise(inst.start_values, inst.where)
+            slave.initialize(inst.start_values, inst.where)
         self.algorithm.setup(self.system, self.slaves, self.manipulators)
         columns, self._sample = self.recorded_columns()[0], self._sampler()
         for obs in self.observers:
@@ -135,16 +140,14 @@ class Execution:
         if self.result is not None and self.result.status != "ok":
             raise RuntimeError(f"the execution has ended ({self.result.status})")
         n = int(round(t_end / self.algorithm.h))
-        step, signals = self.step, interrupt.STATE
+        step, finished = self.step, self.step_finished
         try:
-            with interrupt.deferred():
+            with self.fmu_calls():
                 while self.k < n:
-                    if signals.pending is not None:
-                        raise interrupt.Interrupted(signals.pending)
+                    if finished is not None and finished(self.time) is False:
+                        raise StopRun("stopped", f"step_finished ended the run at t = {self.time:.4f} s")
                     step()
             self.result = self._result("ok", "")
-        except interrupt.Interrupted as sig:
-            self.result = self._result("interrupted", f"{sig.name} at t = {self.time:.4f} s")
         except StopRun as err:
             self.result = self._result(err.status, err.message)
         except UserError:
@@ -205,7 +208,7 @@ class Execution:
     def run(self, until: float) -> RunResult:
         try:
             try:
-                with interrupt.deferred():     # instantiation runs FMU code too
+                with self.fmu_calls():         # instantiation runs FMU code too
                     self.initialize()
             except UserError:
                 raise

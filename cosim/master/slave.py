@@ -1,22 +1,20 @@
-"""One FMI 2.0 co-simulation FMU instance, loaded with fmpy (FMU2Slave): the model description
-parsed once, its lifecycle, fast Real buffers, and the FMU's own error messages."""
+"""One FMI 2.0 co-simulation FMU instance, loaded with fmpy (FMU2Slave): its lifecycle, fast
+Real buffers, and the FMU's own error messages; the extraction of FMU files shared by every
+process. What an FMU declares is model_description.py's."""
 from __future__ import annotations
 
 import ctypes
-import difflib
-import functools
-import hashlib
 import os
 import shutil
 import tempfile
 import time
 from pathlib import Path
 
-from fmpy import extract, read_model_description
+from fmpy import extract
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference
 from fmpy.fmi2 import defaultCallbacks
 
-from .errors import UserError
+from .model_description import ModelDescription, file_digest
 
 _SLAVES_BY_INSTANCE: dict[str, "Slave"] = {}
 _UNZIPPED: dict[tuple, str] = {}
@@ -88,25 +86,6 @@ def _prune(root: Path):
             shutil.rmtree(doomed, ignore_errors=True)
 
 
-_DIGESTS: dict[tuple, str] = {}
-
-
-def file_digest(path: Path) -> str:
-    """sha256 of a file (an FMU), computed once per process and version of the file."""
-    st = Path(path).stat()
-    key = (str(Path(path).resolve()), st.st_mtime_ns, st.st_size)
-    if key not in _DIGESTS:
-        _DIGESTS[key] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    return _DIGESTS[key]
-
-
-@functools.lru_cache(maxsize=64)
-def _model_description(path: str, mtime_ns: int, size: int):
-    """Parsed once per version of an FMU file and process: the checks before a study and every
-    run read the same few model descriptions (the caller must not modify it)."""
-    return read_model_description(path, validate=False)
-
-
 def _alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -131,77 +110,17 @@ _LOGGER = fmi2CallbackLoggerTYPE(_route_log)
 
 
 class Slave:
-    """Parses the model description once; value references and types by variable name."""
+    """One running instance of an FMU: instantiate, initialize, fast Real buffers, close, and
+    the messages it logged. What the FMU declares is its ModelDescription (self.model), read
+    once per file and shared with every other reader."""
 
     def __init__(self, name: str, fmu_path: Path, where: str = "system"):
-        fmu_path = Path(fmu_path)
-        self.name, self.path = name, fmu_path
-        if not fmu_path.is_file():
-            raise UserError(where, f"{name}.fmu", f"FMU not found: {fmu_path}",
-                            "run 'cosim build' or give the right path")
-        try:
-            st = fmu_path.stat()
-            md = _model_description(str(fmu_path.resolve()), st.st_mtime_ns, st.st_size)
-        except Exception as err:  # fmpy raises several types for broken archives
-            raise UserError(where, f"{name}.fmu", f"cannot read {fmu_path}: {err}",
-                            "give an FMI 2.0 co-simulation FMU") from None
-        if md.fmiVersion != "2.0" or md.coSimulation is None:
-            raise UserError(where, f"{name}.fmu", f"{fmu_path.name} is FMI {md.fmiVersion} "
-                            f"{'without' if md.coSimulation is None else 'with'} co-simulation",
-                            "give an FMI 2.0 co-simulation FMU")
-        self.md = md
-        self.variables = {v.name: v for v in md.modelVariables}
+        self.name = name
+        self.model = ModelDescription.read(fmu_path, where, f"{name}.fmu")
+        self.path, self.md, self.variables = self.model.path, self.model.md, self.model.variables
         self.fmu = None
         self.healthy = True          # False once an FMI call of this instance failed
         self.messages: list[tuple[int, str]] = []
-
-    # -- model description queries ------------------------------------------------------
-    def variable(self, var: str, causality: tuple[str, ...], where: str, field: str):
-        v = self.variables.get(var)
-        if v is None:
-            close = difflib.get_close_matches(var, list(self.variables), n=3)
-            raise UserError(where, field, f"{self.path.name} has no variable '{var}'",
-                            f"use one of {close}" if close else "check the FMU's variable names")
-        if v.causality not in causality:
-            raise UserError(where, field, f"'{var}' of {self.path.name} has causality "
-                            f"'{v.causality}', expected {' or '.join(causality)}",
-                            "map it to a variable of the right causality")
-        return v
-
-    def outputs(self) -> list[str]:
-        return [v.name for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
-
-    def check_start_values(self, values: dict, where: str):
-        """Every start value names a parameter or input of this FMU and fits its type."""
-        for name, value in values.items():
-            self.check_value(name, value, where, f"{self.name}.{name}")
-
-    def check_value(self, name: str, value, where: str, field: str):
-        """One start value: a parameter or input of this FMU, of its type."""
-        v = self.variable(name, ("parameter", "input"), where, field)
-        number = isinstance(value, (int, float)) and not isinstance(value, bool)
-        ok = {"Real": number, "Integer": number and isinstance(value, int),
-              "Enumeration": number and isinstance(value, int), "Boolean": isinstance(value, bool),
-              "String": isinstance(value, str)}.get(v.type, True)
-        if not ok:
-            raise UserError(where, field, f"{value!r} is not a {v.type}",
-                            f"give a {v.type} value (FMU variable of {self.path.name})")
-
-
-    def parameter_values(self, start_values: dict) -> dict:
-        """Every parameter of the FMU with the value a run uses: its start value from the model
-        description unless start_values sets it."""
-        convert = {"Real": float, "Integer": int, "Enumeration": int,
-                   "Boolean": lambda s: str(s).lower() in ("true", "1"), "String": str}
-        out = {}
-        for v in self.md.modelVariables:
-            if v.causality != "parameter":
-                continue
-            if v.name in start_values:
-                out[v.name] = start_values[v.name]
-            elif v.start is not None:
-                out[v.name] = convert.get(v.type, str)(v.start)
-        return out
 
     # -- lifecycle ----------------------------------------------------------------------
     def instantiate(self):
@@ -225,7 +144,7 @@ class Slave:
 
     def set_start_values(self, values: dict, where: str):
         for name, value in values.items():
-            v = self.variable(name, ("parameter", "input"), where, f"{self.name}.{name}")
+            v = self.model.variable(name, ("parameter", "input"), where, f"{self.name}.{name}")
             vr = [v.valueReference]
             try:
                 if v.type == "Real":
@@ -240,7 +159,7 @@ class Slave:
                 raise UserError(where, f"{self.name}.{name}", f"value {value!r} does not fit type "
                                 f"{v.type}", f"give a {v.type} value") from None
 
-    def initialise(self, start_values: dict, where: str, t0: float = 0.0):
+    def initialize(self, start_values: dict, where: str, t0: float = 0.0):
         try:
             self.fmu.setupExperiment(startTime=t0)
             self.fmu.enterInitializationMode()

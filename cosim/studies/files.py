@@ -6,8 +6,8 @@ from pathlib import Path
 
 from .. import resources
 from ..master import UserError
-from ..nms.checks import read_toml
-from ..nms.scenario import resolve
+from ..nms.scenarios.toml_checks import read_toml
+from ..nms.scenarios.scenario import resolve
 
 STUDY_FOLDERS = {"sweep": "sweeps", "optimize": "optimizations"}   # head table -> shipped folder
 

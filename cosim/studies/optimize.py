@@ -32,9 +32,9 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from ..master import UserError
-from ..nms.metrics import normalised
-from ..nms.plots import pyplot
-from ..master.outputs import dumps
+from ..nms.results.metrics import normalised
+from ..nms.results.plots import pyplot
+from ..runner.outputs import dumps
 from .files import OptionalKey, blame, literal, read_study, study_path
 from .runs import Batch, RunSpec
 

@@ -31,13 +31,17 @@ from multiprocessing.context import SpawnContext, SpawnProcess
 from pathlib import Path
 
 from .. import interrupt, resources
-from ..master import Slave, UserError
-from ..master.outputs import dumps, usable_folder
-from ..nms import metrics, run, scenario, wiring
-from ..nms.vehicle_swap import load_vehicle_swap
+from ..master import UserError
+from ..master.model_description import ModelDescription
+from ..runner.outputs import dumps, usable_folder
+from ..nms.results import metrics
+from ..nms.system import run, wiring
+from ..nms.scenarios import scenario
+from ..nms.vehicles.mapping import load_vehicle_swap
 
 DEFAULT_CACHE = resources.default_cache_dir()      # .cache/runs of a clone (cosim/resources.py)
-CODE = (resources.PACKAGE / "master", resources.PACKAGE / "nms", resources.NMS_MODELS)   # what code_id hashes
+CODE = (resources.PACKAGE / "master", resources.PACKAGE / "runner", resources.PACKAGE / "nms",
+        resources.NMS_MODELS)   # what code_id hashes
 
 
 @functools.lru_cache(maxsize=1)
@@ -46,8 +50,8 @@ def code_id() -> str:
     physics cores the set-up calls directly (roads, input shapes), rebuilt FMUs or not."""
     h = hashlib.sha256()
     for folder in CODE:
-        for path in sorted(folder.glob("*.py")):
-            h.update(path.name.encode())
+        for path in sorted(folder.rglob("*.py")):
+            h.update(path.relative_to(folder).as_posix().encode())
             h.update(path.read_bytes())
     return h.hexdigest()[:16]
 
@@ -112,7 +116,8 @@ def _same_value(a, b) -> bool:
 @functools.lru_cache(maxsize=8)
 def fmu_defaults(fmu_dir: str, build: str) -> dict:
     """instance -> {parameter: start value} of the FMUs of a build, from their model descriptions."""
-    return {inst: Slave(inst, wiring.fmu_path(Path(fmu_dir), inst)).parameter_values({}) for inst in wiring.INSTANCES}
+    return {inst: ModelDescription.read(wiring.fmu_path(Path(fmu_dir), inst), field=f"{inst}.fmu").parameter_values({})
+            for inst in wiring.INSTANCES}
 
 
 def fmu_build_id(fmu_dir: Path) -> str:
@@ -310,7 +315,7 @@ class Batch:
             raise UserError(where, field, f"'{target}' is not INSTANCE.PARAMETER",
                             f"e.g. driver.u_cc (instances: {', '.join(wiring.INSTANCES)})")
         try:
-            Slave(inst, wiring.fmu_path(self.fmu_dir, inst)).variable(name, ("parameter",), where, field)
+            ModelDescription.read(wiring.fmu_path(self.fmu_dir, inst), field=f"{inst}.fmu").variable(name, ("parameter",), where, field)
         except UserError as err:
             raise UserError(where, field, f"{target}: {err.problem}", err.fix) from None
 

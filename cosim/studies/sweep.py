@@ -19,8 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..master import UserError
-from ..nms.metrics import normalised
-from ..master.outputs import dumps
+from ..nms.results.metrics import normalised
+from ..runner.outputs import dumps
 from .files import OptionalKey, blame, literal, read_study, study_path
 from .runs import Batch, RunSpec
 

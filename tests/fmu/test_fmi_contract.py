@@ -8,7 +8,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 
 from cosim.master import Slave
-from cosim.nms.wiring import MODEL_OF
+from cosim.nms.system.wiring import MODEL_OF
 
 MODELS = tuple(MODEL_OF.values())
 # a Real input each FMU gets as A sin(2 pi t), and the outputs compared
@@ -18,7 +18,7 @@ DRIVEN = {"DriverNMS": ("sw_angle", 0.1), "SteeringSystem": ("T_hand", 2.0), "Ve
 def started(fmu_dir, model, start_values=None, name="x"):
     slave = Slave(name, fmu_dir / f"{model}.fmu")
     slave.instantiate()
-    slave.initialise(start_values or {}, "test")
+    slave.initialize(start_values or {}, "test")
     return slave
 
 
@@ -26,7 +26,7 @@ def advance(slave, model, t, steps):
     """Step with the driven input; returns (time, every Real output after each step)."""
     port, amplitude = DRIVEN[model]
     vr_in = [slave.variables[port].valueReference]
-    outs = [slave.variables[n].valueReference for n in slave.outputs()]
+    outs = [slave.variables[n].valueReference for n in slave.model.outputs()]
     rows = []
     for h in steps:
         slave.fmu.setReal(vr_in, [amplitude * math.sin(2 * math.pi * t)])
@@ -103,7 +103,7 @@ def test_a_changed_step_continues_as_a_new_discretisation(fmu_dir, model):
     fixed, varied = started(fmu_dir, model), started(fmu_dir, model, name="varied")
     t1, a = advance(fixed, model, 0.0, [1e-3] * 800)
     t2, b = advance(varied, model, 0.0, steps)
-    names = fixed.outputs()
+    names = fixed.model.outputs()
     fixed.close()
     varied.close()
     assert t1 == pytest.approx(0.8) and t2 == pytest.approx(0.8)
@@ -192,7 +192,7 @@ def test_contradicting_or_unknown_enumeration_values_are_refused(fmu_dir, start_
     slave = Slave("x", fmu_dir / "VehicleBicycle.fmu")
     slave.instantiate()
     with pytest.raises(Exception):
-        slave.initialise(start_values, "test")
+        slave.initialize(start_values, "test")
     assert message in " ".join(m for _, m in slave.messages)
     slave.close()
 

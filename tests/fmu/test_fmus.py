@@ -6,7 +6,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 import build_fmus
-from cosim.nms.wiring import MODEL_OF
+from cosim.nms.system.wiring import MODEL_OF
 
 MODELS = tuple(MODEL_OF.values())
 

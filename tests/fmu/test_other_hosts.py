@@ -14,7 +14,7 @@ import pytest
 
 import build_fmus
 from cosim.master import Slave
-from cosim.nms.wiring import MODEL_OF
+from cosim.nms.system.wiring import MODEL_OF
 
 HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "host.c"
 MODELS = tuple(MODEL_OF.values())
@@ -61,7 +61,7 @@ def python_host_value(fmu_dir, model):
     out, inp, amplitude = PROBES[model]
     slave = Slave("python", fmu_dir / f"{model}.fmu")
     slave.instantiate()
-    slave.initialise({}, "test")
+    slave.initialize({}, "test")
     vr_in, vr_out = [slave.variables[inp].valueReference], [slave.variables[out].valueReference]
     for k in range(STEPS):
         slave.fmu.setReal(vr_in, [amplitude * math.sin(2.0 * math.pi * k * H)])

@@ -157,23 +157,13 @@ def test_a_non_finite_output_fails_the_run_naming_instance_port_and_time_and_is_
     assert list(series.table()["time"]) == [0.0] and np.isfinite(series.rows).all()
 
 
-def test_a_signal_noted_during_a_run_ends_it_between_two_steps_as_interrupted(fmus):
-    """What the signal handler does while FMU code may run: note the signal. The execution ends
-    at the next macro step, the samples so far kept, every instance terminated."""
-    import signal
-    from cosim import interrupt
-
-    class SignalAt(Observer):
-        def observe(self, t, values):
-            if t >= 0.5 - 1e-9 and interrupt.STATE.pending is None:
-                interrupt.STATE.pending = signal.SIGTERM
+def test_step_finished_false_ends_the_run_between_two_steps_as_stopped(fmus):
+    """The caller's stop policy (FMPy's step_finished): asked before every macro step; False ends
+    the run there, the samples so far kept, every instance terminated."""
     series = TimeSeries()
-    ex = Execution(system(fmus), FixedStepAlgorithm(H), H, observers=[series, SignalAt()])
-    try:
-        result = ex.run(until=1.0)
-    finally:
-        interrupt.STATE.pending = None
-    assert result.status == "interrupted" and "SIGTERM" in result.message
+    ex = Execution(system(fmus), FixedStepAlgorithm(H), H, observers=[series], step_finished=lambda t: t < 0.5 - 1e-9)
+    result = ex.run(until=1.0)
+    assert result.status == "stopped" and "t = 0.5000" in result.message
     assert result.t_end == pytest.approx(0.5) and series.table()["time"][-1] == pytest.approx(0.5)
     assert slave_module._SLAVES_BY_INSTANCE == {}
 

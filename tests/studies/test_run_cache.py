@@ -68,7 +68,7 @@ def test_overrides_that_change_no_value_give_the_key_of_the_run_without_them(use
     for inst, values in defaults.items():
         slave = Slave(inst, runs.wiring.fmu_path(fmu_dir, inst))
         slave.instantiate()
-        slave.initialise({}, "test")
+        slave.initialize({}, "test")
         reals = [n for n, v in values.items() if isinstance(v, float)]
         got = slave.fmu.getReal([slave.variables[n].valueReference for n in reals])
         assert got == [values[n] for n in reals], inst
@@ -82,7 +82,7 @@ def test_a_batch_computes_a_sweep_cell_at_the_reference_value_and_the_reference_
 
 
 @pytest.mark.parametrize("module, old, new", [
-    ("nms/metrics.py", "np.mean(y_err ** 2)", "np.mean(np.abs(y_err))"),       # a cost definition
+    ("nms/results/metrics.py", "np.mean(y_err ** 2)", "np.mean(np.abs(y_err))"),       # a cost definition
     ("nms_models/road.py", "SPACING = ", "SPACING = 0.5 * "),                     # the road lookup
 ])
 def test_changing_the_cost_or_road_code_invalidates_the_cached_runs(user_scenario, tmp_path, monkeypatch,

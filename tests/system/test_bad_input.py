@@ -716,7 +716,7 @@ GOOD_LISTED = ("dlc_80", "ff_step", "hf_8Hz")
 @pytest.mark.parametrize("kind", list(LIST_CASES), ids=[f"list/{k}" for k in LIST_CASES])
 def test_list_reports_each_broken_scenario_file_and_lists_the_good_ones(kind, tmp_path_factory, capfd,
                                                                        monkeypatch):
-    from cosim.nms import scenario
+    from cosim.nms.scenarios import scenario
     folder = tmp_path_factory.mktemp("scenarios")
     for name in GOOD_LISTED:
         shutil.copyfile(resources.SCENARIOS / f"{name}.toml", folder / f"{name}.toml")

@@ -104,7 +104,7 @@ def test_set_changes_the_run(capsys, tmp_path, fmu_dir):
 
 
 def test_list_without_a_scenario_folder_refuses_instead_of_printing_nothing(capsys, tmp_path, monkeypatch):
-    from cosim.nms import scenario
+    from cosim.nms.scenarios import scenario
     monkeypatch.setattr(scenario, "SCENARIO_DIR", tmp_path / "nowhere")
     code, out, err = run_cli(capsys, "list")
     assert code == 2 and out == ""
@@ -189,7 +189,8 @@ def test_diverging_run_is_uncontrollable_and_keeps_its_results(capsys, tmp_path,
 def _fmu_refuses_at_initialisation(fmu_dir, out):
     """A run whose driver FMU raises in initialisation: a choice the scenario checks would
     refuse, put past them (the FMU's own check is what is tested)."""
-    from cosim.nms import run, scenario
+    from cosim.nms.system import run
+    from cosim.nms.scenarios import scenario
     sc = scenario.load("ff_step")
     sc.parameters.values["driver"]["variant"] = "robot"
     return run.run(sc, out, fmu_dir=fmu_dir, plots=False)
@@ -243,7 +244,7 @@ def test_bad_study_file_is_one_line(capsys, tmp_path, fmu_dir, command, text, fr
 
 def test_the_size_limits_give_way_to_allow_large_but_not_to_the_uncountable():
     from cosim.master import UserError
-    from cosim.nms import scenario
+    from cosim.nms.scenarios import scenario
     sc = scenario.load("dlc_80")
     scenario.apply_overrides(sc, ["scenario.duration=1e5"])
     with pytest.raises(UserError, match="run too large: 1e\\+08 macro steps"):

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from cosim.master import TimeSeries, UserError
-from cosim.nms import run, scenario
+from cosim.nms.system import run
+from cosim.nms.scenarios import scenario
 
 
 def execution(fmu_dir, sets=()):

@@ -22,9 +22,9 @@ from pathlib import Path
 import pytest
 
 from cosim import cli
-from cosim.nms import identify
-from cosim.nms.run import RUN_FILES, file_digest
-from cosim.nms.vehicle_swap import load_vehicle_swap
+from cosim.nms.vehicles import identify
+from cosim.nms.system.run import RUN_FILES, file_digest
+from cosim.nms.vehicles.mapping import load_vehicle_swap
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent / "c_vehicle"))
@@ -279,7 +279,7 @@ def test_numpy_warning_inside_an_fmu_goes_to_the_summary_not_stderr(c_vehicle, f
 
 
 def test_a_fault_in_the_identification_fails(c_vehicle, fmu_dir, tmp_path, capsys):
-    """A swapped vehicle is probed and identified before the scenario runs (cosim/nms/identify.py):
+    """A swapped vehicle is probed and identified before the scenario runs (cosim/nms/vehicles/identify.py):
     an FMU that breaks there ends the command as a failed run (exit 4, not bad input), in one
     line naming the mapping file, the identification and the FMU's own reason; nothing written."""
     folder, fmu = c_vehicle

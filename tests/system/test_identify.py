@@ -1,4 +1,4 @@
-"""Your own vehicle FMU, done right (cosim/nms/identify.py, vehicle_units.py, run.swapped_vehicle):
+"""Your own vehicle FMU, done right (cosim/nms/vehicles/identify.py, vehicle_units.py, run.swapped_vehicle):
 the driver learns the car, the mapping is checked against units and axes and probed, and a
 swapped run keeps its costs and says what it drove.
 
@@ -23,9 +23,9 @@ import pytest
 
 from cosim import cli
 from cosim.master import read_results
-from cosim.nms import identify
-from cosim.nms.run import file_digest
-from cosim.nms.vehicle_swap import load_vehicle_swap
+from cosim.nms.vehicles import identify
+from cosim.nms.system.run import file_digest
+from cosim.nms.vehicles.mapping import load_vehicle_swap
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "c_vehicle"))
 from build_c_vehicle import build_c_vehicle_fmu  # noqa: E402
@@ -185,9 +185,9 @@ def test_a_mapping_that_contradicts_the_declared_units_is_refused(kind, old, new
 def test_a_rounded_degree_factor_passes(vehicles, tmp_path):
     path = _mapping(tmp_path, vehicles, "c_deg", "factor = 57.29577951308232", "factor = 57.3")
     swap = load_vehicle_swap(str(path))
-    from cosim.master import Slave
-    from cosim.nms.vehicle_units import check_mapping
-    check_mapping(swap, Slave("vehicle", swap.instance.fmu, swap.where))
+    from cosim.master.model_description import ModelDescription
+    from cosim.nms.vehicles.units import check_mapping
+    check_mapping(swap, ModelDescription.read(swap.instance.fmu, swap.where, "vehicle.fmu"))
 
 
 def _without_units(fmu: Path, target: Path):

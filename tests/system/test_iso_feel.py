@@ -1,4 +1,4 @@
-"""The ISO steering-feel scenarios end to end (cosim/nms/iso_tests.py on feel.py, whose
+"""The ISO steering-feel scenarios end to end (cosim/nms/feel/iso_tests.py on feel.py, whose
 analysis is tested on synthetic signals in tests/unit/test_feel.py): each runs, finds its
 input amplitude, and gives metrics that agree with the bicycle's closed forms where the
 steering system adds nothing; Table 2 and the typical car against the published ranges."""
@@ -9,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from cosim.nms import scenario
-from cosim.nms.feel import PUBLISHED_RANGES
+from cosim.nms.scenarios import scenario
+from cosim.nms.feel.analyses import PUBLISHED_RANGES
 from nms_models.parameter_sets import PARAMETER_SETS
 from nms_models.parameters import STEERING, VEHICLE
 
@@ -89,7 +89,7 @@ def test_step_steer_gain_is_the_bicycles(name, run_scenario):
     # the response time of the linear bicycle driven by the recorded steering-wheel angle (the
     # robot's, smoothed by the driver's Butterworth): the same analysis on the model's yaw rate
     from scipy.signal import lsim
-    from cosim.nms.feel import step_response
+    from cosim.nms.feel.analyses import step_response
     from nms_models.vehicle import BicycleVehicle
     A, B, C, D = BicycleVehicle.from_parameters({}).lateral_state_space()
     # with the column's twist, quasi-static: delta = (sw - T / k_s) / i_sw, T = C_f alpha_f / (e r_swr),
@@ -171,7 +171,7 @@ def test_a_wrong_amplitude_target_is_refused(old, new, field, tmp_path):
 
 
 def test_the_sweep_shape_is_a_smooth_logarithmic_sweep():
-    from cosim.nms.signals import make_shape
+    from cosim.nms.scenarios.signals import make_shape
     f = {"start": 2.0, "stop": 72.0, "f_start": 0.1, "f_stop": 3.0, "amplitude": 0.5}
     sweep = make_shape("sweep", f)
     t = np.arange(0.0, 74.0, 1e-3)

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from cosim.nms import scenario
-from cosim.nms.reference import MonolithicReference
+from cosim.nms.scenarios import scenario
+from cosim.nms.system.reference import MonolithicReference
 
 pytestmark = pytest.mark.slow
 
@@ -64,7 +64,7 @@ def test_smith_predictor_variant_matches_the_reference_at_1_ms(run_scenario):
 def run_with_steps(fmu_dir, steps):
     """dlc_80 on our master's exchange, the communication step changing as given; rows at
     every communication point: (t, Y, T_hand)."""
-    from cosim.nms import run
+    from cosim.nms.system import run
     sc = scenario.load("dlc_80")
     ex, _, _ = run.prepare(sc, fmu_dir)
     ex.initialize()

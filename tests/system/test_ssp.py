@@ -14,7 +14,10 @@ from lxml import etree
 from cosim.cli import main
 from cosim.master import TimeSeries, read_results
 from cosim.master import ssp as ssp_module
-from cosim.nms import run as nms_run, scenario, wiring
+from cosim.master.model_description import file_digest
+from cosim.master.ssp.common import NS, validate
+from cosim.nms.system import run as nms_run, wiring
+from cosim.nms.scenarios import scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "master"))
 from trivial_fmus import build as build_trivial  # noqa: E402
@@ -141,10 +144,10 @@ def test_export_writes_a_valid_ssp_of_the_runs_fmus_connections_bindings_and_exp
         root = etree.fromstring(zf.read("SystemStructure.ssd"))
         for inst in wiring.INSTANCES:                       # the FMUs of the run, byte for byte
             assert zf.read(f"resources/{wiring.MODEL_OF[inst]}.fmu") == wiring.fmu_path(fmu_dir, inst).read_bytes()
-    assert ssp_module.validate(root) == []
-    ns = ssp_module.NS
+    assert validate(root) == []
+    ns = NS
     sets = root.findall(".//ssd:ParameterValues/ssv:ParameterSet", ns)
-    assert sets and all(ssp_module.validate(s, "SystemStructureParameterValues.xsd") == [] for s in sets)
+    assert sets and all(validate(s, "SystemStructureParameterValues.xsd") == [] for s in sets)
     comps = {c.get("name"): c.get("source") for c in root.findall("ssd:System/ssd:Elements/ssd:Component", ns)}
     assert comps == {i: f"resources/{wiring.MODEL_OF[i]}.fmu" for i in wiring.INSTANCES}
     connections = {((c.get("startElement"), c.get("startConnector")), (c.get("endElement"), c.get("endConnector")))
@@ -188,7 +191,7 @@ def test_cosim_simulate_of_the_export_reproduces_cosim_run(capsys, exported, fmu
     worst = {k: float(np.max(np.abs(sim[k] - ref[k]))) for k in ref}
     assert max(worst.values()) <= 1e-9, worst           # measured: 0.0 in every column
     summary = json.loads((tmp_path / "sim" / "summary.json").read_text())
-    assert summary["status"] == "ok" and summary["sha256"] == ssp_module.sha256(ssp)
+    assert summary["status"] == "ok" and summary["sha256"] == file_digest(ssp)
     assert (summary["stop_time"], summary["step"], summary["steps"]) == (DURATION, H, 2000)
 
 

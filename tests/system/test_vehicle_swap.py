@@ -17,9 +17,10 @@ import pytest
 
 from cosim import cli
 from cosim.master import read_results
-from cosim.nms import run, scenario
-from cosim.nms.vehicle_swap import load_vehicle_swap
-from cosim.nms.wiring import VEHICLE_INPUTS, VEHICLE_OUTPUTS
+from cosim.nms.system import run
+from cosim.nms.scenarios import scenario
+from cosim.nms.vehicles.mapping import load_vehicle_swap
+from cosim.nms.system.wiring import VEHICLE_INPUTS, VEHICLE_OUTPUTS
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "c_vehicle"))
 from build_c_vehicle import build_c_vehicle_fmu  # noqa: E402

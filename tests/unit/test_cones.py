@@ -1,4 +1,4 @@
-"""ISO 3888-1 cone strikes (cosim/nms/cones.py, interpretation D10) on synthetic paths whose
+"""ISO 3888-1 cone strikes (cosim/nms/results/cones.py, interpretation D10) on synthetic paths whose
 answer is known: the body rectangle against the cone discs, between samples, turned by psi."""
 import json
 import math
@@ -7,8 +7,8 @@ import time
 import numpy as np
 import pytest
 
-from cosim.nms.cones import CONE_RADIUS, cone_positions, cone_strikes
-from cosim.nms.metrics import compute
+from cosim.nms.results.cones import CONE_RADIUS, cone_positions, cone_strikes
+from cosim.nms.results.metrics import compute
 from nms_models.road import iso3888_1, straight
 
 L, W, R = 4.7, 1.85, 0.15                    # body length, width, cone radius of these tests
@@ -136,7 +136,7 @@ def test_metrics_count_the_strikes_with_the_runs_body_also_for_a_partial_run():
 
 
 def test_the_path_plot_marks_the_struck_cones_and_the_verdict(tmp_path, monkeypatch):
-    from cosim.nms import plots
+    from cosim.nms.results import plots
     road, lanes = iso3888_1(vehicle_width=W)
     y = (EDGE - R) - W / 2 + 0.01
     data = run_table(*straight_path(y, 0.0, 30.0))

@@ -1,12 +1,12 @@
-"""The ISO steering-feel analyses (cosim/nms/feel.py) on synthetic signals with closed-form answers."""
+"""The ISO steering-feel analyses (cosim/nms/feel/analyses.py) on synthetic signals with closed-form answers."""
 import math
 
 import numpy as np
 import pytest
 from scipy import optimize, signal
 
-from cosim.nms import feel
-from cosim.nms.feel import G
+from cosim.nms.feel import analyses as feel
+from cosim.nms.feel.analyses import G
 
 
 def assert_plain(value):

@@ -6,7 +6,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 # lower number = lower layer; a module may import only from its own layer or lower ones
-LAYERS = {"nms_models": 0, "cosim.resources": 0, "cosim.interrupt": 0, "cosim.master": 1, "cosim.nms": 2, "cosim.studies": 3, "cosim.cli": 4, "cosim.__main__": 4}
+LAYERS = {"nms_models": 0, "cosim.resources": 0, "cosim.interrupt": 0, "cosim.master": 1, "cosim.runner": 2, "cosim.nms": 3,
+          "cosim.studies": 4, "cosim.cli": 5, "cosim.__main__": 5}
 
 
 def modules() -> dict:

@@ -1,4 +1,4 @@
-"""Output folders written as a whole (master/outputs.py): the lock, the staging folder, the
+"""Output folders written as a whole (runner/outputs.py): the lock, the staging folder, the
 commit that replaces an earlier run's files and folders and removes its stale ones, and
 strict JSON."""
 import json
@@ -7,7 +7,7 @@ import os
 import pytest
 
 from cosim.master import UserError
-from cosim.master.outputs import LOCK, MANIFEST, OutputFolder, dumps, usable_folder, write_json
+from cosim.runner.outputs import LOCK, MANIFEST, OutputFolder, dumps, usable_folder, write_json
 
 
 def write(folder, name, text):

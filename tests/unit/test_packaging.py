@@ -34,7 +34,7 @@ def test_in_the_clone_every_lookup_is_the_clone():
         (ROOT / "scenarios", ROOT / "sweeps", ROOT / "optimizations", ROOT / "fmus_src")
     assert resources.NMS_MODELS == ROOT / "nms_models"
     import build_fmus
-    from cosim.nms import scenario
+    from cosim.nms.scenarios import scenario
     from cosim.studies import runs
     assert (build_fmus.CORE, build_fmus.SRC) == (ROOT / "nms_models", ROOT / "fmus_src")
     assert scenario.SCENARIO_DIR == ROOT / "scenarios" and runs.CODE[2] == ROOT / "nms_models"
@@ -86,7 +86,7 @@ def test_shipped_files_are_found_by_name_or_folder_path_from_any_folder(monkeypa
 
 def test_missing_fmus_in_the_default_folder_name_it_and_the_build(monkeypatch, tmp_path):
     from cosim.master import UserError
-    from cosim.nms import run
+    from cosim.nms.system import run
     monkeypatch.setattr(run, "DEFAULT_FMU_DIR", tmp_path)
     with pytest.raises(UserError) as err:
         run.check_built(tmp_path)

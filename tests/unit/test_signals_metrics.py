@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from cosim.nms.metrics import cocontraction_time_factor, compute, normalised
-from cosim.nms.signals import make_shape
+from cosim.nms.results.metrics import cocontraction_time_factor, compute, normalised
+from cosim.nms.scenarios.signals import make_shape
 from nms_models.road import straight
 
 

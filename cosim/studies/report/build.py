@@ -14,7 +14,7 @@ from pathlib import Path
 from ... import resources
 from ...master import read_results
 from .. import claims, optimize, sweep
-from . import feel
+from . import steering_feel as feel
 from ..runs import Batch, RunSpec
 from .figures import FIGURE_RUNS, bode_figures, overlay_figures, tyre_figure
 from .render import render_html, render_markdown

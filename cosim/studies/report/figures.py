@@ -10,8 +10,8 @@ from nms_models import parameters as P
 from nms_models.internal_model import INTERNAL_MODELS, arm_steering_vehicle, make_internal_model
 from nms_models.tyres import pacejka_lateral_force
 
-from ...nms.metrics import G
-from ...nms.plots import pyplot
+from ...nms.results.metrics import G
+from ...nms.results.plots import pyplot
 
 FIGURE_RUNS = {
     "Fig. 17: feed-forward step": ["ff_step", "ff_step_original"],

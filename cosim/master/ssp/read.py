@@ -1,8 +1,6 @@
-"""SSP 1.0 (System Structure and Parameterization) for the generic master.
+"""Reading SSP 1.0 (System Structure and Parameterization) into the generic master's SystemStructure.
 
     model = read_ssp("system.ssp")          # SystemStructure, bindings, default experiment
-    summary = simulate("system.ssp", out)   # results.csv + summary.json, like one run
-    write_ssp("system.ssp", "name", system, stop_time=7.0, step=1e-3)
 
 read_ssp takes a flat SSP of FMI 2.0 co-simulation FMUs: one top-level system whose elements
 are FMU components, Real connections between component connectors (with an optional
@@ -26,9 +24,7 @@ wrong type, a parameter mapping, a start time other than 0.
 from __future__ import annotations
 
 import atexit
-import hashlib
 import math
-import os
 import shutil
 import tempfile
 import zipfile
@@ -37,33 +33,10 @@ from pathlib import Path, PurePosixPath
 
 from lxml import etree
 
-from . import limits
-from .algorithm import FixedStepAlgorithm
-from .errors import UserError
-from .execution import Execution
-from .observers import CsvRecorder
-from .outputs import OutputFolder, usable_folder, write_json
-from .slave import Slave
-from .system import Connection, Instance, Port, SystemStructure
-
-NS = {
-    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
-    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
-    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-    "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
-}
-SSD_NAME = "SystemStructure.ssd"
-FMU_TYPE = "application/x-fmu-sharedlibrary"
-PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
-# The macro step and the recording interval, which SSP 1.0 has no attribute for, as an
-# annotation of ssd:DefaultExperiment:
-#   <ssc:Annotation type="org.nms-cosim.experiment"><cosim:Experiment stepSize=".." outputInterval=".."/>
-ANNOTATION_TYPE = "org.nms-cosim.experiment"
-ANNOTATION_NS = "urn:nms-cosim:ssp:experiment:1"
-SSV_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
-# which FMU variable types an ssv value type may set
-SETS = {"Real": ("Real",), "Integer": ("Integer", "Enumeration"), "Boolean": ("Boolean",),
-        "String": ("String",), "Enumeration": ("Enumeration",)}
+from ..errors import UserError
+from ..model_description import ModelDescription
+from ..system import Connection, Instance, Port, SystemStructure
+from .common import FMU_TYPE, NS, PARAMETER_SET_TYPE, SETS, SSD_NAME, SSV_TYPES, ANNOTATION_TYPE, validate
 
 
 @dataclass
@@ -107,21 +80,10 @@ def _extract(path: Path) -> Path:
     return _EXTRACTED[key]
 
 
-def _schema(name: str):
-    import fmpy.ssp.ssd
-    return etree.XMLSchema(file=str(Path(fmpy.ssp.ssd.__file__).parent / "schema" / name))
 
 
-def validate(root, schema: str = "SystemStructureDescription.xsd"):
-    """The schema errors of an SSD (or, with its schema, an ssv:ParameterSet) element: [] if valid."""
-    s = _schema(schema)
-    if s.validate(root):
-        return []
-    return [f"line {e.line}: {e.message}" for e in s.error_log]
 
 
-def _q(prefix: str, tag: str) -> str:
-    return f"{{{NS[prefix]}}}{tag}"
 
 
 def _float(text, where, fieldname):
@@ -156,7 +118,7 @@ def read_ssp(path) -> SspModel:
                         "make it valid against the SSP 1.0 SystemStructureDescription schema")
     system_el = root.find("ssd:System", NS)
     system_name = system_el.get("name")
-    components, slaves = {}, {}
+    components, models = {}, {}
     for el in system_el.findall("ssd:Elements/*", NS):
         name = el.get("name")
         kind = etree.QName(el).localname
@@ -164,17 +126,17 @@ def read_ssp(path) -> SspModel:
             raise UserError(ssd_where, f"{system_name}.{name}", f"a {kind} element: only FMU components are supported",
                             "flatten the SSP to one system of FMU components")
         components[name] = el
-        slaves[name] = _component_slave(el, name, root_dir, ssd_where)
-    instances = {name: Instance(name, slaves[name].path, {}, {}, where) for name in components}
+        models[name] = _component_model(el, name, root_dir, ssd_where)
+    instances = {name: Instance(name, models[name].path, {}, {}, where) for name in components}
     for name, el in components.items():
-        _check_connectors(el, name, slaves[name], ssd_where)
-    connections, ignored = _connections(system_el, components, slaves, instances, ssd_where)
-    _apply_bindings(system_el, components, slaves, instances, root_dir, ssd_where)
+        _check_connectors(el, name, models[name], ssd_where)
+    connections, ignored = _connections(system_el, components, models, instances, ssd_where)
+    _apply_bindings(system_el, components, models, instances, root_dir, ssd_where)
     return SspModel(path, root.get("name") or system_name, SystemStructure(instances, tuple(connections)),
                     _experiment(root, ssd_where), ignored)
 
 
-def _component_slave(el, name, root_dir, where) -> Slave:
+def _component_model(el, name, root_dir, where) -> ModelDescription:
     ctype = el.get("type", FMU_TYPE)
     if ctype != FMU_TYPE:
         raise UserError(where, f"{name}.type", f"component type {ctype!r} is not an FMU",
@@ -191,10 +153,10 @@ def _component_slave(el, name, root_dir, where) -> Slave:
     if not fmu.is_file():
         raise UserError(where, f"{name}.source", f"{source} is not in the archive",
                         f"add {source} to the SSP or correct the source")
-    return Slave(name, fmu, where)
+    return ModelDescription.read(fmu, where, f"{name}.fmu")
 
 
-def _check_connectors(el, name, slave, where):
+def _check_connectors(el, name, model, where):
     """Each declared connector is a variable of the FMU with the right causality and type."""
     for c in el.findall("ssd:Connectors/ssd:Connector", NS):
         cname, kind = c.get("name"), c.get("kind")
@@ -204,16 +166,16 @@ def _check_connectors(el, name, slave, where):
         if causality is None:
             raise UserError(where, fieldname, f"kind {kind!r} on an FMU component",
                             "use input, output, parameter or calculatedParameter")
-        v = slave.variable(cname, causality, where, fieldname)
+        v = model.variable(cname, causality, where, fieldname)
         for t in c:
             if etree.QName(t).namespace == NS["ssc"] and etree.QName(t).localname in SSV_TYPES:
                 declared = etree.QName(t).localname
                 if declared != v.type:
-                    raise UserError(where, fieldname, f"declared {declared}, but {slave.path.name} has a {v.type}",
+                    raise UserError(where, fieldname, f"declared {declared}, but {model.path.name} has a {v.type}",
                                     f"declare <ssc:{v.type}/> or leave the type out")
 
 
-def _connections(system_el, components, slaves, instances, where):
+def _connections(system_el, components, models, instances, where):
     """(master Connections, ignored system-level connections). A LinearTransformation goes into
     the target instance's port map: fmu input = factor * source + offset."""
     out, ignored, connected = [], [], {}
@@ -231,7 +193,7 @@ def _connections(system_el, components, slaves, instances, where):
                 raise UserError(where, fieldname, f"no element named {element!r}",
                                 f"use one of {', '.join(components)}")
             if connector not in declared[element]:
-                slaves[element].variable(connector, ("input", "output"), where, fieldname)
+                models[element].variable(connector, ("input", "output"), where, fieldname)
                 raise UserError(where, fieldname, f"{element} declares no connector {connector!r}",
                                 f"add <ssd:Connector name=\"{connector}\" .../> to {element}'s Connectors")
         kinds = [declared[e][k] for e, k in ends]
@@ -239,8 +201,8 @@ def _connections(system_el, components, slaves, instances, where):
             raise UserError(where, fieldname, f"connects a {kinds[0]} to a {kinds[1]}",
                             "connect an output to an input (parameter connections are not supported)")
         source, target = ends if kinds[0] == "output" else ends[::-1]
-        vs = slaves[source[0]].variable(source[1], ("output",), where, fieldname)
-        vt = slaves[target[0]].variable(target[1], ("input",), where, fieldname)
+        vs = models[source[0]].variable(source[1], ("output",), where, fieldname)
+        vt = models[target[0]].variable(target[1], ("input",), where, fieldname)
         if vs.type != "Real" or vt.type != "Real":
             raise UserError(where, fieldname, f"a {vs.type} -> {vt.type} connection: the master exchanges Reals only",
                             "connect Real variables")
@@ -299,14 +261,14 @@ def _parameter_sets(binding, root_dir, where, fieldname):
     return [ssv]
 
 
-def _value(p, v, slave, where, fieldname):
+def _value(p, v, model, where, fieldname):
     """The Python value of an ssv:Parameter for FMU variable v, checked against its type."""
     typed = [t for t in p if etree.QName(t).namespace == NS["ssv"] and etree.QName(t).localname in SSV_TYPES]
     if not typed:
         raise UserError(where, fieldname, "parameter without a value", "add <ssv:Real value=.../> or another type")
     kind, text = etree.QName(typed[0]).localname, typed[0].get("value")
     if kind == "Binary" or v.type not in SETS.get(kind, ()):
-        raise UserError(where, fieldname, f"ssv:{kind} value for {v.type} variable '{v.name}' of {slave.path.name}",
+        raise UserError(where, fieldname, f"ssv:{kind} value for {v.type} variable '{v.name}' of {model.path.name}",
                         f"give it as ssv:{'Integer' if v.type == 'Enumeration' else v.type}")
     if kind == "Real":
         value = float(text)
@@ -326,12 +288,12 @@ def _value(p, v, slave, where, fieldname):
     return items[text]
 
 
-def _apply_bindings(system_el, components, slaves, instances, root_dir, where):
+def _apply_bindings(system_el, components, models, instances, root_dir, where):
     """Component bindings in document order, then the system's (which take precedence)."""
     def bind(instance, var, p, fieldname):
-        slave = slaves[instance]
-        v = slave.variable(var, ("parameter", "input"), where, fieldname)
-        instances[instance].start_values[var] = _value(p, v, slave, where, fieldname)
+        model = models[instance]
+        v = model.variable(var, ("parameter", "input"), where, fieldname)
+        instances[instance].start_values[var] = _value(p, v, model, where, fieldname)
 
     for name, el in components.items():
         for j, b in enumerate(el.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS)):
@@ -367,164 +329,3 @@ def _experiment(root, where) -> Experiment:
                 if child.get(attr) is not None:
                     setattr(ex, key, _float(child.get(attr), where, f"DefaultExperiment annotation {attr}"))
     return ex
-
-
-# -- running --------------------------------------------------------------------------------
-def sha256(path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
-def numerics(model: SspModel, stop_time=None, step=None, output_interval=None, allow_large=False):
-    """(stop time, step, output interval): the arguments, else the SSD's default experiment;
-    a run beyond the size limits (limits.py) refused unless allow_large."""
-    where = f"{model.file}: {SSD_NAME}"
-    ex = model.experiment
-    if ex.start_time not in (None, 0.0):
-        raise UserError(where, "DefaultExperiment.startTime", f"{ex.start_time:g} s: the master starts at 0",
-                        "set startTime=\"0\" (or leave it out)")
-    stop = stop_time if stop_time is not None else ex.stop_time
-    if stop is None:
-        raise UserError(where, "DefaultExperiment.stopTime", "no stop time",
-                        "give --stop-time T or add stopTime to ssd:DefaultExperiment")
-    h = step if step is not None else ex.step
-    if h is None:
-        raise UserError(where, f"DefaultExperiment annotation {ANNOTATION_TYPE} stepSize", "no macro step",
-                        "give --step H or add the annotation (cosim export writes it)")
-    if not (math.isfinite(stop) and stop > 0):
-        raise UserError("--stop-time" if stop_time is not None else where, "stop time", f"{stop!r} is not > 0",
-                        "give a positive stop time in s")
-    if not (math.isfinite(h) and h > 0):
-        raise UserError("--step" if step is not None else where, "step", f"{h!r} is not > 0", "give e.g. 0.001")
-    interval = output_interval if output_interval is not None else ex.output_interval
-    interval = interval if interval is not None else h
-    if interval < h - 1e-12:
-        raise UserError("--output-interval" if output_interval is not None else where, "output interval",
-                        f"{interval:g} s is shorter than the step {h:g} s", "give an output interval >= the step")
-    columns = sum(1 for inst in model.system.instances.values() for v in Slave(inst.name, inst.fmu, where).outputs())
-    size = limits.estimate(stop, h, interval, columns)
-    problems = ["cannot be counted"] if size["steps"] > limits.COUNTABLE_STEPS else \
-        [] if allow_large else limits.problems(size, h)
-    if problems:
-        raise UserError("--stop-time" if stop_time is not None else where, "stop time",
-                        f"run too large: {'; '.join(problems)} (stop time {stop:g} s, step {h:g} s, "
-                        f"output interval {interval:g} s)",
-                        "shorten --stop-time, lengthen --step or --output-interval, or pass --allow-large")
-    return stop, h, interval
-
-
-def simulate(path, out, stop_time=None, step=None, output_interval=None, observers=(), allow_large=False) -> dict:
-    """Run an SSP on the master: out/results.csv (every Real output, instance.variable) and
-    out/summary.json. Returns the summary."""
-    model = read_ssp(path)
-    stop, h, interval = numerics(model, stop_time, step, output_interval, allow_large)
-    execution = Execution(model.system, FixedStepAlgorithm(h), interval, observers=list(observers))
-    summary = {"ssp": str(model.file), "sha256": sha256(model.file), "name": model.name, "status": "running",
-               "stop_time": stop, "step": h, "output_interval": interval,
-               "instances": {n: str(Path(i.fmu).name) for n, i in model.system.instances.items()},
-               "start_values": {n: i.start_values for n, i in model.system.instances.items()},
-               "ignored_connections": model.ignored_connections}
-    with OutputFolder(out, "--out", owned=("results.csv", "summary.json")) as folder:
-        execution.observers.insert(0, CsvRecorder(folder.staged("results.csv")))
-        write_json(folder.staged("summary.json"), summary, indent=2)
-        result = execution.run(until=stop)
-        summary.update(status=result.status, message=result.message, t_end=result.t_end, steps=result.steps,
-                       wall_seconds=round(result.wall_seconds, 3))
-        if result.status != "ok":
-            summary["partial"] = True
-        write_json(folder.staged("summary.json"), summary, indent=2)
-        if result.steps or result.status == "ok":
-            folder.commit()
-        summary["written"] = folder.committed
-    return summary
-
-
-# -- writing --------------------------------------------------------------------------------
-def _literal(value, vtype: str) -> tuple[str, str]:
-    """(ssv element, value text) of a start value for an FMU variable of vtype."""
-    if vtype == "Real":
-        return "Real", repr(float(value))
-    if vtype in ("Integer", "Enumeration"):       # Enumerations by number: FMPy's runner reads them so
-        return "Integer", str(int(value))
-    if vtype == "Boolean":
-        return "Boolean", "true" if value else "false"
-    return "String", str(value)
-
-
-def write_ssp(path, name: str, system: SystemStructure, stop_time: float, step: float,
-              output_interval: float | None = None, description: str = "") -> Path:
-    """An SSP 1.0 archive of a system: its FMUs under resources/, one component per instance
-    with every output and every connected input as a connector, the connections (port maps as
-    ssc:LinearTransformation), the start values as inline parameter bindings and a default
-    experiment from 0 to stop_time with the step (and output interval) as an annotation."""
-    path = Path(path)
-    root = etree.Element(_q("ssd", "SystemStructureDescription"), nsmap={k: NS[k] for k in ("ssc", "ssd", "ssv")},
-                         version="1.0", name=name)
-    if description:
-        root.set("description", description)
-    root.set("generationTool", "nms-cosim")
-    sys_el = etree.SubElement(root, _q("ssd", "System"), name=name)
-    elements = etree.SubElement(sys_el, _q("ssd", "Elements"))
-    slaves = {n: Slave(n, inst.fmu, inst.where) for n, inst in system.instances.items()}
-    connected_inputs = {n: set() for n in system.instances}
-    for c in system.connections:
-        connected_inputs[c.target[0]].add(system.instances[c.target[0]].port(c.target[1]).variable)
-    sources = {}
-    for n, inst in system.instances.items():
-        slave = slaves[n]
-        slave.check_start_values(inst.start_values, inst.where)
-        src = f"resources/{Path(inst.fmu).name}"
-        if sources.setdefault(src, Path(inst.fmu).resolve()) != Path(inst.fmu).resolve():
-            raise UserError(inst.where, f"{n}.fmu", f"two different FMUs are named {Path(inst.fmu).name}",
-                            "give the FMU files distinct names")
-        comp = etree.SubElement(elements, _q("ssd", "Component"), name=n, type=FMU_TYPE, source=src,
-                                implementation="CoSimulation")
-        conns = etree.SubElement(comp, _q("ssd", "Connectors"))
-        for v in slave.md.modelVariables:
-            if v.causality == "output" or (v.causality == "input" and v.name in connected_inputs[n]):
-                c = etree.SubElement(conns, _q("ssd", "Connector"), name=v.name, kind=v.causality)
-                if v.type in ("Real", "Integer", "Boolean", "String"):
-                    etree.SubElement(c, _q("ssc", v.type))
-        if not len(conns):
-            comp.remove(conns)
-        if inst.start_values:
-            pb = etree.SubElement(etree.SubElement(comp, _q("ssd", "ParameterBindings")), _q("ssd", "ParameterBinding"))
-            ps = etree.SubElement(etree.SubElement(pb, _q("ssd", "ParameterValues")), _q("ssv", "ParameterSet"),
-                                  version="1.0", name=f"{n}_start_values")
-            params = etree.SubElement(ps, _q("ssv", "Parameters"))
-            for var, value in inst.start_values.items():
-                kind, text = _literal(value, slave.variables[var].type)
-                p = etree.SubElement(params, _q("ssv", "Parameter"), name=var)
-                etree.SubElement(p, _q("ssv", kind), value=text)
-    if system.connections:
-        cons = etree.SubElement(sys_el, _q("ssd", "Connections"))
-        for c in system.connections:
-            sp = system.instances[c.source[0]].port(c.source[1])
-            tp = system.instances[c.target[0]].port(c.target[1])
-            el = etree.SubElement(cons, _q("ssd", "Connection"), startElement=c.source[0], startConnector=sp.variable,
-                                  endElement=c.target[0], endConnector=tp.variable)
-            factor, offset = tp.factor * sp.factor, tp.factor * sp.offset + tp.offset
-            if (factor, offset) != (1.0, 0.0):
-                etree.SubElement(el, _q("ssc", "LinearTransformation"), factor=repr(factor), offset=repr(offset))
-    de = etree.SubElement(root, _q("ssd", "DefaultExperiment"), startTime="0.0", stopTime=repr(float(stop_time)))
-    ann = etree.SubElement(etree.SubElement(de, _q("ssd", "Annotations")), _q("ssc", "Annotation"),
-                           type=ANNOTATION_TYPE)
-    exp = etree.SubElement(ann, f"{{{ANNOTATION_NS}}}Experiment", nsmap={"cosim": ANNOTATION_NS},
-                           stepSize=repr(float(step)))
-    if output_interval is not None:
-        exp.set("outputInterval", repr(float(output_interval)))
-    errors = validate(root)
-    if errors:                                   # a defect of this writer, not of the user's input
-        raise RuntimeError(f"written SSD is not valid SSP 1.0: {errors[0]}")
-    usable_folder(path.parent, "--ssp", "folder for the SSP", field=str(path))
-    if path.is_dir():
-        raise UserError("--ssp", str(path), "is a folder", "give the path of the .ssp file to write")
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-            zf.writestr(SSD_NAME, etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8"))
-            for src, fmu in sources.items():
-                zf.write(fmu, src)
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path

@@ -11,8 +11,8 @@ from pathlib import Path
 from nms_models import parameters as P
 from nms_models.driver import driver_road
 
-from ..master import Connection
-from .signals import make_shape
+from ...master import Connection
+from ..scenarios.signals import make_shape
 
 INSTANCES = ("driver", "steering", "vehicle")
 MODEL_OF = {"driver": "DriverNMS", "steering": "SteeringSystem", "vehicle": "VehicleBicycle"}

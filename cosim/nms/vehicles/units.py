@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import math
 
-from ..master import UserError
-from . import wiring
+from ...master import UserError
+from ..system import wiring
 
 # SI exponents (kg, m, s, A, K, mol, cd, rad) and factor of the unit names vehicle models use
 _M, _S, _RAD, _N = (0, 1, 0, 0, 0, 0, 0, 0), (0, 0, 1, 0, 0, 0, 0, 0), (0, 0, 0, 0, 0, 0, 0, 1), (1, 1, -2, 0, 0, 0, 0, 0)

@@ -18,7 +18,7 @@ from nms_models.steering import steering_from_parameters
 from nms_models.vehicle import BicycleVehicle
 
 from . import wiring
-from .scenario import Scenario
+from ..scenarios.scenario import Scenario
 
 
 class _History:

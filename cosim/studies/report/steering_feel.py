@@ -7,8 +7,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from ... import resources
-from ...nms.feel import PUBLISHED_RANGES
-from ...nms.plots import FEEL_FILES, pyplot
+from ...nms.feel.analyses import PUBLISHED_RANGES
+from ...nms.results.plots import FEEL_FILES, pyplot
 from .. import optimize, sweep
 from ..runs import Batch, RunSpec
 

@@ -23,7 +23,7 @@ import os
 import shutil
 from pathlib import Path
 
-from .errors import UserError
+from ..master.errors import UserError
 
 LOCK, MANIFEST, STAGING = ".cosim.lock", ".cosim-files.json", ".staging-"
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ..master import Observer, StopRun
+from ...master import Observer, StopRun
 
 
 class ControllabilityWatch(Observer):

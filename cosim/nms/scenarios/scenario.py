@@ -32,11 +32,12 @@ from nms_models.lti import MAX_STEP
 from nms_models.road import NAMED_ROADS, read_csv_points
 from nms_models.vehicle import TYRE_MODELS
 
-from .. import resources
-from ..master import UserError, limits
-from .checks import check_type, read_toml, unknown_key
+from ... import resources
+from ...master import UserError
+from ...runner import limits
+from .toml_checks import check_type, read_toml, unknown_key
 from .signals import OPTIONAL, SHAPE_FIELDS
-from .wiring import INSTANCES
+from ..system.wiring import INSTANCES
 
 SCENARIO_DIR = resources.SCENARIOS
 DEFAULT_STEP = 1e-3
@@ -54,7 +55,7 @@ ALLOWED = {("driver", k): allowed for k, (_, allowed, _) in CHOICES.items() if a
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}")   # a scenario name is a folder name: results/NAME
 
 ANALYSES = ("weave", "step_steer", "frequency_response", "steady_state_circle")   # iso_tests.py
-COLUMNS_ESTIMATE = 40           # recorded columns: our FMUs have 27; room for a swapped vehicle (master/limits.py)
+COLUMNS_ESTIMATE = 40           # recorded columns: our FMUs have 27; room for a swapped vehicle (runner/limits.py)
 
 
 @dataclass

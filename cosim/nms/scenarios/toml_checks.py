@@ -6,7 +6,7 @@ import math
 import tomllib
 from pathlib import Path
 
-from ..master import UserError
+from ...master import UserError
 
 
 def read_text(path: Path, what: str, fix: str = "give an existing file or a name from 'cosim list'") -> str:

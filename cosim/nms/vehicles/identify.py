@@ -40,12 +40,13 @@ from nms_models.lti import smooth_transition
 from nms_models.parameters import VEHICLE
 from nms_models.vehicle import BicycleVehicle
 
-from .. import interrupt, resources
-from ..master import Execution, FixedStepAlgorithm, Manipulator, Slave, StopRun, SystemStructure, TimeSeries, UserError
-from ..master.outputs import write_json, write_text
-from ..master.slave import file_digest
-from .vehicle_swap import BELIEFS, BICYCLE, VehicleSwap, load_vehicle_swap
-from .vehicle_units import check_mapping
+from ... import interrupt, resources
+from ...master import FixedStepAlgorithm, Manipulator, StopRun, SystemStructure, TimeSeries, UserError
+from ...runner.outputs import write_json, write_text
+from ...runner.stopping import interruptible
+from ...master.model_description import ModelDescription, file_digest
+from .mapping import BELIEFS, BICYCLE, VehicleSwap, load_vehicle_swap
+from .units import check_mapping
 
 STEP = 1e-3
 PROBE_STEER = 1e-3                      # rad, the probe's steer: linear for any road vehicle
@@ -101,7 +102,7 @@ def _drive(swap: VehicleSwap, duration: float, delta, force) -> dict:
     series = TimeSeries(rows=int(duration / STEP) + 2)
     system = SystemStructure({"vehicle": swap.instance}, ())
     manipulators = [Manipulator("vehicle", "delta_front", delta), Manipulator("vehicle", "F_dist_front", force)]
-    execution = Execution(system, FixedStepAlgorithm(STEP), STEP, manipulators, [series])
+    execution = interruptible(system, FixedStepAlgorithm(STEP), STEP, manipulators, [series])
     result = execution.run(until=duration)
     if result.status == "interrupted":
         raise interrupt.Interrupted(interrupt.STATE.pending or 2)
@@ -274,7 +275,7 @@ def identify_command(vehicle_file: str, speed: float | None = None, write: bool 
     """Identify, print the equivalent bicycle and its fit, and (for the file's own parameters)
     write them into the file's [identified] table, which `cosim run --vehicle` then uses."""
     swap = load_vehicle_swap(vehicle_file)
-    slave = Slave("vehicle", swap.instance.fmu, swap.where)
+    slave = ModelDescription.read(swap.instance.fmu, swap.where, "vehicle.fmu")
     if speed is not None:
         if swap.speed_parameter is None:
             raise UserError("--speed", str(speed), f"{swap.where} names no FMU parameter for the speed",

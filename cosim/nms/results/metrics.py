@@ -30,7 +30,7 @@ def body_of(driver_values: dict | None) -> tuple[float, float]:
 
 def strikes(data: dict, cones, driver_values: dict | None = None):
     """The cones of the lanes `cones` (road.iso3888_1) struck along the recorded path
-    (cosim/nms/cones.py), with the body of the driver's parameter values."""
+    (cosim/nms/results/cones.py), with the body of the driver's parameter values."""
     length, width = body_of(driver_values)
     return cone_strikes(data["vehicle.X"], data["vehicle.Y"], data["vehicle.psi"], cone_positions(cones),
                         length, width)

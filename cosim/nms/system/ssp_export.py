@@ -15,10 +15,12 @@ from pathlib import Path
 from nms_models.driver import CHOICES
 from nms_models.vehicle import TYRE_MODELS
 
-from ..master import Slave, UserError
-from ..master.ssp import write_ssp
+from ...master import UserError
+from ...master.model_description import ModelDescription
+from ...master.ssp import write_ssp
+from ...runner.outputs import usable_folder
 from . import run as nms_run
-from .scenario import Scenario
+from ..scenarios.scenario import Scenario
 
 ENUM_SUFFIX = "_enum"
 ROADS = ("iso3888_1", "straight")
@@ -28,7 +30,7 @@ CODES = {**{name: allowed for name, (_, allowed, _) in CHOICES.items() if allowe
          "tyre_model": TYRE_MODELS}
 
 
-def enum_codes(slave: Slave, name: str) -> dict:
+def enum_codes(slave: ModelDescription, name: str) -> dict:
     """value -> code of the <name>_enum twin of a String choice: the FMU's enumeration items,
     else the table above."""
     v = slave.variables.get(name + ENUM_SUFFIX)
@@ -58,7 +60,7 @@ def export(sc: Scenario, ssp: Path, fmu_dir: Path = nms_run.DEFAULT_FMU_DIR) -> 
                         "export with road = \"iso3888_1\" or \"straight\", or run the CSV road with cosim run")
     twins = 0
     for name, inst in system.instances.items():
-        slave = Slave(name, inst.fmu, inst.where)
+        slave = ModelDescription.read(inst.fmu, inst.where, f"{name}.fmu")
         for var, value in list(inst.start_values.items()):
             v = slave.variables.get(var)
             if v is None or v.type != "String" or var.endswith(ENUM_SUFFIX):
@@ -70,6 +72,9 @@ def export(sc: Scenario, ssp: Path, fmu_dir: Path = nms_run.DEFAULT_FMU_DIR) -> 
             inst.start_values[var + ENUM_SUFFIX] = codes[value]
             twins += 1
     h, interval = sc.numerics.step, sc.numerics.output_interval
+    usable_folder(Path(ssp).parent, "--ssp", "folder for the SSP", field=str(ssp))
+    if Path(ssp).is_dir():
+        raise UserError("--ssp", str(ssp), "is a folder", "give the path of the .ssp file to write")
     write_ssp(ssp, sc.name, system, sc.experiment.duration, h, interval,
               description=f"{sc.experiment.description} (thesis {sc.experiment.thesis})")
     return {"ssp": str(ssp), "scenario": sc.name, "stop_time": sc.experiment.duration, "step": h,

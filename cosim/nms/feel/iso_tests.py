@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import feel
+from . import analyses as feel
 
 
 def sine_frequency(sc) -> float:

@@ -25,9 +25,9 @@ from pathlib import Path
 
 from nms_models.parameters import VEHICLE
 
-from ..master import Instance, Port, UserError
-from .checks import check_type, read_toml, unknown_key
-from .wiring import VEHICLE_INPUTS, VEHICLE_OUTPUTS
+from ...master import Instance, Port, UserError
+from ..scenarios.toml_checks import check_type, read_toml, unknown_key
+from ..system.wiring import VEHICLE_INPUTS, VEHICLE_OUTPUTS
 
 AXES = ("ISO8855", "SAE")
 BICYCLE = ("vx", "m", "Iz", "a", "b", "C_f", "C_r")      # the equivalent bicycle's parameters

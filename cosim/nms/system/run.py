@@ -10,15 +10,17 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import interrupt, resources
-from ..master import (CsvRecorder, Execution, FixedStepAlgorithm, Instance, Manipulator, Slave, StopRun, SystemStructure,
-                      TimeSeries, UserError)
-from ..master.outputs import OutputFolder, write_json
-from ..master.slave import file_digest
-from . import metrics, wiring
-from .plots import FEEL_FILES    # the names only: matplotlib loads on the first plot
-from .scenario import Scenario, check_size, estimate
-from .vehicle_swap import BELIEFS, VehicleSwap, load_vehicle_swap
+from ... import interrupt, resources
+from ...master import (CsvRecorder, FixedStepAlgorithm, Instance, Manipulator, StopRun, SystemStructure, TimeSeries,
+                       UserError)
+from ...runner.outputs import OutputFolder, write_json
+from ...runner.stopping import interruptible
+from ...master.model_description import ModelDescription, file_digest
+from ..results import metrics
+from . import wiring
+from ..results.plots import FEEL_FILES    # the names only: matplotlib loads on the first plot
+from ..scenarios.scenario import Scenario, check_size, estimate
+from ..vehicles.mapping import BELIEFS, VehicleSwap, load_vehicle_swap
 from .watch import ControllabilityWatch
 
 DEFAULT_FMU_DIR = resources.default_fmu_dir()     # where `cosim build` writes (cosim/resources.py)
@@ -54,10 +56,10 @@ def swapped_vehicle(sc: Scenario, vehicle_file: str) -> SwappedVehicle:
     file's [vehicle] table is VehicleBicycle's and refused); check the mapping (units, axes) and
     probe the FMU (identify.py, cached); the driver's beliefs: [driver] of the file, else its
     [identified] values if they are for this FMU, mapping and parameters, else identified now."""
-    from . import identify                         # only a swapped vehicle needs these two
-    from .vehicle_units import check_mapping
+    from ..vehicles import identify    # only a swapped vehicle needs these two
+    from ..vehicles.units import check_mapping
     swap = load_vehicle_swap(vehicle_file)
-    slave = Slave("vehicle", swap.instance.fmu, swap.where)
+    slave = ModelDescription.read(swap.instance.fmu, swap.where, "vehicle.fmu")
     check_mapping(swap, slave)                     # first: is it a vehicle, mapped right
     for key, value in swap.instance.start_values.items():
         slave.check_value(key, value, swap.where, f"vehicle.parameters.{key}")
@@ -126,7 +128,7 @@ def check_values(sc: Scenario, system: SystemStructure, swapped: bool = False):
     refused naming the file or the --set that set it and the field as written there, and every
     input target. A swapped vehicle's values and ports are checked by swapped_vehicle; execution
     checks the rest (the connections, our im_* copies)."""
-    slaves = {name: Slave(name, inst.fmu, inst.where) for name, inst in system.instances.items()}
+    slaves = {name: ModelDescription.read(inst.fmu, inst.where, f"{name}.fmu") for name, inst in system.instances.items()}
     for (inst, key), where in sc.parameters.origin.items():
         if not (swapped and inst == "vehicle"):
             slaves[inst].check_value(key, sc.parameters.values[inst][key], where, f"{inst}.{key}")
@@ -147,13 +149,13 @@ def prepare(sc: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, vehicle_file=None, ob
     check_values(sc, system, swapped=vehicle is not None)
     road, cones, follows_road = wiring.road_of(system.instances["driver"].start_values)
     watch = ControllabilityWatch(road if follows_road else None)
-    execution = Execution(system, FixedStepAlgorithm(sc.numerics.step), sc.numerics.output_interval,
-                          manipulators, [*observers, watch])
+    execution = interruptible(system, FixedStepAlgorithm(sc.numerics.step), sc.numerics.output_interval,
+                              manipulators, [*observers, watch])
     return execution, road, cones
 
 
 # What a run writes into its output folder; an earlier run's files of these names that the new
-# run does not write again are stale and removed (master/outputs.py).
+# run does not write again are stale and removed (runner/outputs.py).
 RUN_FILES = ("results.csv", "summary.json", "path.png", "steering_angle.png", "torques.png",
              "steering_feel.png", "lateral_acceleration.png", *FEEL_FILES.values())
 
@@ -266,7 +268,7 @@ def _execute(sc, execution, series, road, cones, summary, folder, plots, extra_m
                 if extra_metrics is not None and result.status == "ok":
                     summary["metrics"].update(extra_metrics(summary))
                 if sc.experiment.analysis and result.status == "ok":
-                    from . import iso_tests          # ISO steering-feel scenarios only
+                    from ..feel import iso_tests    # ISO steering-feel scenarios only
                     try:
                         summary["metrics"].update(iso_tests.metrics(sc, data, summary["parameters"]))
                     except ValueError as err:       # e.g. too few settled cycles: the run stands, the analysis not
@@ -275,10 +277,10 @@ def _execute(sc, execution, series, road, cones, summary, folder, plots, extra_m
                 summary["warnings"] = sorted({f"{w.category.__name__}: {w.message}" for w in caught})[:20]
             if folder is not None and len(data["time"]):
                 if plots:
-                    from .plots import plot_run
+                    from ..results.plots import plot_run
                     plot_run(data, road, cones, sc.name, folder.staging, summary["parameters"]["driver"])
                     if sc.experiment.analysis and "analysis_error" not in summary and result.status == "ok":
-                        from .plots import plot_feel
+                        from ..results.plots import plot_feel
                         plot_feel(data, sc.experiment.analysis, summary["metrics"], sc.name, folder.staging,
                                   sc.experiment.amplitude_window)
                 write_summary(folder.staging, summary)
