@@ -14,6 +14,7 @@ from fmpy import extract
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference
 from fmpy.fmi2 import defaultCallbacks
 
+from .errors import UserError
 from .model_description import ModelDescription, file_digest
 
 _SLAVES_BY_INSTANCE: dict[str, "Slave"] = {}
