@@ -23,6 +23,7 @@ import zipfile
 from pathlib import Path
 
 from cosim import resources   # where the sources are: a clone or an installed wheel
+from nms_models.parameters import ENUM_SUFFIX
 
 ROOT = resources.ROOT
 CORE = resources.NMS_MODELS
@@ -30,10 +31,6 @@ SRC = resources.FMUS_SRC
 WRAPPERS = {"DriverNMS": "driver_nms.py", "SteeringSystem": "steering_system.py",
             "VehicleBicycle": "vehicle_bicycle.py"}
 DEFAULT_OUT = resources.default_fmu_dir()   # build/fmus in a clone; see cosim/resources.py
-
-
-def source_hash() -> str:
-    return resources.fmu_source_hash()
 
 
 def _load(path: Path, name: str):
@@ -57,8 +54,9 @@ def _real_starts_of(wrapper_module, model: str) -> dict:
 
 
 def _units_of(wrapper_module) -> dict:
-    from nms_models import parameters as P
-    units = {name: p.unit for table in (P.VEHICLE, P.STEERING, P.DRIVER, P.PREVIEW) for name, p in table.items()}
+    from nms_models import parameters
+    tables = (parameters.VEHICLE, parameters.STEERING, parameters.DRIVER, parameters.PREVIEW)
+    units = {name: p.unit for table in tables for name, p in table.items()}
     units.update({f"im_{k}": v for k, v in units.items()})
     units.update(wrapper_module.PORT_UNITS)
     return units
@@ -98,7 +96,7 @@ def complete_model_description(fmu: Path, units: dict, enumerations: dict, real_
         types = ET.Element("TypeDefinitions")
         for name, items in enumerations.items():
             enum = ET.SubElement(ET.SubElement(types, "SimpleType", name=name), "Enumeration")
-            choice = name.removesuffix("_enum")
+            choice = name.removesuffix(ENUM_SUFFIX)
             ET.SubElement(enum, "Item", name="by_string", value="0", description=f"as the String parameter {choice} says")
             for value, item in enumerate(items, 1):
                 ET.SubElement(enum, "Item", name=item, value=str(value))
@@ -208,7 +206,7 @@ def build(out: Path = DEFAULT_OUT, loader: bool = True) -> list[Path]:
         return _build(Path(out).resolve(), loader)
     finally:
         sys.path[:] = saved_path
-        tag = source_hash()
+        tag = resources.fmu_source_hash()
         for name in set(sys.modules) - saved_modules:
             if tag in name:
                 del sys.modules[name]
@@ -217,8 +215,7 @@ def build(out: Path = DEFAULT_OUT, loader: bool = True) -> list[Path]:
 def _build(out: Path, loader: bool) -> list[Path]:
     from pythonfmu.builder import FmuBuilder
     out.mkdir(parents=True, exist_ok=True)
-    tag = source_hash()
-    package = f"_nmsfmu_{tag}"
+    tag, package = resources.fmu_source_hash(), resources.fmu_package()
     built = []
     with tempfile.TemporaryDirectory(prefix="nmsfmu_") as tmp:
         library, why_not = compile_loader(Path(tmp)) if loader else (None, "built with --no-loader")
@@ -230,7 +227,8 @@ def _build(out: Path, loader: bool) -> list[Path]:
         stage.mkdir()
         for path in CORE.glob("*.py"):
             shutil.copy2(path, stage / path.name)
-        shutil.copy2(SRC / "fmu_base.py", stage / "fmu_base.py")
+        base = re.sub(r"\bnms_models\b", package, (SRC / "fmu_base.py").read_text())
+        (stage / "fmu_base.py").write_text(base)
         for model, wrapper in WRAPPERS.items():
             text = (SRC / wrapper).read_text()
             text = text.replace("from fmu_base import", f"from {package}.fmu_base import")

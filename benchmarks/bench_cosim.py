@@ -63,6 +63,7 @@ SWEEP_WORKERS = 2
 sys.path.insert(0, str(ROOT))
 import bench_sweep  # noqa: E402  (beside this file)
 import build_fmus  # noqa: E402
+from cosim import resources  # noqa: E402
 from cosim.nms.system.wiring import MODEL_OF    # noqa: E402
 from cosim.studies import sweep  # noqa: E402
 
@@ -147,7 +148,7 @@ def fmu_code_map(fmu_dir: Path) -> dict:
             tags.add(w.group(2))
             line = _method_line(z.read(w.group(0)).decode(), model, "do_step")
             targets[f"{model}.do_step"] = ("wrapper", w.group(1), line, "do_step")
-            core = f"resources/_nmsfmu_{w.group(2)}/{physics}.py"
+            core = f"resources/{resources.FMU_PACKAGE_PREFIX}{w.group(2)}/{physics}.py"
             line = _method_line(z.read(core).decode(), stepper, "step")
             targets[f"{stepper}.step"] = ("stepper", f"{physics}.py", line, "step")
     return targets, tags
@@ -160,7 +161,7 @@ def check_build(fmu_dir: Path) -> str:
         if not (fmu_dir / f"{model}.fmu").is_file():
             raise SystemExit(f"bench_cosim: {fmu_dir / (model + '.fmu')} not found: run 'cosim build' "
                              "or give --fmus DIR")
-    current = build_fmus.source_hash()
+    current = resources.fmu_source_hash()
     _, tags = fmu_code_map(fmu_dir)
     if tags != {current}:
         raise SystemExit(f"bench_cosim: STALE: FMUs built from sources {sorted(tags)}, sources now "
@@ -202,13 +203,12 @@ def build_trivial(tmp: Path, variant: str, fmu_dir: Path) -> dict:
 class Bench:
     def __init__(self, fmu_dir: Path, tmp: Path):
         from cosim.master import Instance, SystemStructure
-        from cosim.nms.system import run
-        from cosim.nms.scenarios import scenario
+        from cosim.nms.scenarios import Scenario
+        from cosim.nms.system import build
         from cosim.nms.system.wiring import CONNECTIONS
         self.fmu_dir, self.tmp = fmu_dir, tmp
-        self.sc = sc = scenario.load(SCENARIO)
-        scenario.set_numerics(sc, step=STEP)
-        self.system, self.manipulators = run.build_system(sc, fmu_dir)
+        self.sc = sc = Scenario.load(SCENARIO, step=STEP)
+        self.system, self.manipulators = build.build_system(sc, fmu_dir)
         self.floors = {}
         for variant in ("plain", "thin"):
             paths = build_trivial(tmp, variant, fmu_dir)

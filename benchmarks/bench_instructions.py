@@ -41,13 +41,13 @@ CONFIGS = ("ours", "floor", "floor'", "physics")
 def physics_loop(steps: int):
     """The three steppers, coupled as the master couples the FMUs (Jacobi: each sees the others'
     outputs of the step before), on dlc_80's road at its speed."""
-    from nms_models import parameters as P
+    from nms_models import parameters
     from nms_models.driver import DriverStepper, driver_from_parameters
     from nms_models.steering import SteeringStepper, steering_from_parameters
     from nms_models.vehicle import BicycleVehicle, VehicleStepper
     driver = DriverStepper(driver_from_parameters({}), STEP)
-    steering = SteeringStepper(steering_from_parameters(P.values(P.STEERING)), STEP)
-    vehicle = VehicleStepper(BicycleVehicle.from_parameters({**P.values(P.VEHICLE), "tyre_model": "linear"}), STEP)
+    steering = SteeringStepper(steering_from_parameters(parameters.values(parameters.STEERING)), STEP)
+    vehicle = VehicleStepper(BicycleVehicle.from_parameters({**parameters.values(parameters.VEHICLE), "tyre_model": "linear"}), STEP)
     sw = sw_rate = Fy_front = T_hand = delta = 0.0
     vy, r, X, Y, psi = vehicle.x
     for k in range(steps):

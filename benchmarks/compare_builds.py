@@ -20,8 +20,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from cosim.master import Execution, FixedStepAlgorithm  # noqa: E402
-from cosim.nms.system import run
-from cosim.nms.scenarios import scenario    # noqa: E402
+from cosim.nms.system import build
+from cosim.nms.scenarios import Scenario    # noqa: E402
 
 # (label, scenario, --set overrides, step): the driver's variants and delays, both tyre models,
 # imposed inputs and disturbances, three macro steps
@@ -62,10 +62,8 @@ class Recorder:
 
 
 def trace(fmu_dir: Path, name, sets, step):
-    sc = scenario.load(name)
-    scenario.apply_overrides(sc, list(sets))
-    scenario.set_numerics(sc, step=step)
-    system, manipulators = run.build_system(sc, fmu_dir)
+    sc = Scenario.load(name, sets, step=step)
+    system, manipulators = build.build_system(sc, fmu_dir)
     rec = Recorder()
     h = sc.numerics.step
     result = Execution(system, FixedStepAlgorithm(h), h, manipulators, [rec]).run(until=sc.experiment.duration)
@@ -92,7 +90,7 @@ def compare(before, after):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--before", required=True, help="folder of the reference build's FMUs")
-    ap.add_argument("--after", default=str(run.DEFAULT_FMU_DIR), help="folder of the new build (default build/fmus)")
+    ap.add_argument("--after", default=str(build.DEFAULT_FMU_DIR), help="folder of the new build (default build/fmus)")
     ap.add_argument("--tolerance", type=float, default=1e-12)
     ap.add_argument("--only", help="run only the cases whose label contains this text")
     args = ap.parse_args(argv)

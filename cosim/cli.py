@@ -15,7 +15,9 @@ from pathlib import Path
 
 from . import interrupt, resources        # both light: the master, numpy and fmpy come after the handlers
 
-STATUS_EXIT = {"ok": 0, "uncontrollable": 3, "failed": 4}
+from .runner.summary import RunSummary, Status     # light too: enum and dataclasses
+
+STATUS_EXIT = {status.value: status.exit_code() for status in Status}   # an interrupted run: 128 + N (_outcome)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -122,7 +124,7 @@ def _batch_options(p):
 
 
 def _batch(args):
-    from .nms.system.run import DEFAULT_FMU_DIR
+    from .nms.system.build import DEFAULT_FMU_DIR
     from .studies.runs import DEFAULT_CACHE, Batch
     return Batch(Path(args.fmus) if args.fmus else DEFAULT_FMU_DIR, Path(args.cache) if args.cache else DEFAULT_CACHE,
                  workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)
@@ -141,13 +143,13 @@ def _dispatch(args) -> int:
         out = Path(args.out) if args.out else Path("results") / Path(args.ssp).stem
         summary = ssp.simulate(args.ssp, out, args.stop_time, args.step, args.output_interval,
                                allow_large=args.allow_large)
-        print(dumps({k: summary[k] for k in ("ssp", "status", "stop_time", "step", "steps", "wall_seconds")}
-                         | {"out": str(out)}, indent=1))
+        print(dumps({"ssp": summary.record["ssp"], "status": summary.status.value}
+                    | {k: summary.record[k] for k in ("stop_time", "step", "steps", "wall_seconds")}
+                    | {"out": str(out)}, indent=1))
         return _outcome(summary, out)
     if args.command == "identify":
-        from .nms.vehicles.identify import identify_command
-        return identify_command(args.vehicle, args.speed, write=not args.no_write)
-    from .nms.scenarios import scenario as scenarios
+        return _identify(args)
+    from .nms import scenarios
     if args.command == "list":
         found, problems = scenarios.list_scenarios()
         for name, thesis, description in found:
@@ -171,6 +173,7 @@ def _dispatch(args) -> int:
         _warn_uncached(stats[2])
         return 0
     from .nms.system import run
+    from .nms.system.build import DEFAULT_FMU_DIR
     if args.command == "report":
         from .studies.report import build
         with _batch(args) as batch, OutputFolder(args.out, "--out", owned=build.OUTPUT_FILES) as folder:
@@ -181,28 +184,45 @@ def _dispatch(args) -> int:
         print(f"report: {args.out}/index.html in {r['wall']:.0f} s; claims {counts}; Table 6 {r['counts']}")
         _warn_uncached(uncached)
         return 0
-    sc = scenarios.load(args.scenario)
-    scenarios.apply_overrides(sc, args.set)
-    scenarios.set_numerics(sc, step=args.step, output_interval=args.output_interval,
-                           allow_large=getattr(args, "allow_large", False))
+    sc = scenarios.Scenario.load(args.scenario, args.set, step=args.step, output_interval=args.output_interval,
+                                 allow_large=getattr(args, "allow_large", False))
     if args.command == "export":
         from .nms.system.ssp_export import export
-        info = export(sc, Path(args.ssp), Path(args.fmus) if args.fmus else run.DEFAULT_FMU_DIR)
+        info = export(sc, Path(args.ssp), Path(args.fmus) if args.fmus else DEFAULT_FMU_DIR)
         print(dumps(info, indent=1))
         return 0
     out = Path(args.out) if args.out else Path("results") / sc.name
-    fmu_dir = Path(args.fmus) if args.fmus else run.DEFAULT_FMU_DIR
-    costs = None
-    if sc.costs.reference:
-        from .studies.runs import normalised_costs
-        vehicle_sets = tuple(x for x in args.set if x.startswith("vehicle.")) if args.vehicle else ()
-        costs = lambda summary: normalised_costs(summary["metrics"], sc.costs.reference, sc.numerics.step, fmu_dir,
-                                                 vehicle=args.vehicle, sets=vehicle_sets)
+    fmu_dir = Path(args.fmus) if args.fmus else DEFAULT_FMU_DIR
+    from .studies.runs import reference_costs
+    costs = reference_costs(sc, fmu_dir, vehicle=args.vehicle, sets=args.set)
     summary = run.run(sc, out, fmu_dir=fmu_dir, vehicle_file=args.vehicle, plots=not args.no_plots,
                       extra_metrics=costs)
-    print(dumps({"scenario": summary["scenario"], "status": summary["status"],
-                      "out": str(out), **summary["metrics"]}, indent=1))
+    print(dumps({"scenario": summary.record["scenario"], "status": summary.status.value,
+                 "out": str(out), **summary.metrics}, indent=1))
     return _outcome(summary, out)
+
+
+def _identify(args) -> int:
+    """cosim identify: print the equivalent bicycle and its fit, and (for the file's own
+    parameters) write them into the file's [identified] table, which `cosim run --vehicle` uses."""
+    import datetime
+    from .nms.vehicles import identify
+    found = identify.identify_file(args.vehicle, args.speed)
+    swap, speed = found.swap, args.speed
+    print(identify.report(swap, found.slave, found.result))
+    poor = found.poor_fit()
+    if poor:
+        print(f"cosim: warning: the bicycle accounts for less than {identify.MIN_VAF:.0%} of {', '.join(poor)}: "
+              f"cosim run will not let the driver believe it; give [driver] im_* in {swap.where} instead")
+    if args.no_write:
+        return 0
+    if speed is None:
+        identify.write_identified(swap, found.result, found.fmu_sha256, datetime.date.today().isoformat())
+        print(f"-> [identified] of {swap.where}")
+    else:
+        print(f"(identified at --speed {speed:g}: cached for runs with --set vehicle.{swap.speed_parameter}={speed:g}; "
+              f"[identified] of {swap.where} keeps the file's own speed)")
+    return 0
 
 
 def _warn_uncached(n: int):
@@ -211,17 +231,17 @@ def _warn_uncached(n: int):
               "they are in the output but will be computed again next time", file=sys.stderr)
 
 
-def _outcome(summary: dict, out: Path) -> int:
+def _outcome(summary: RunSummary, out: Path) -> int:
     """The exit code of one run, and for anything but ok one line on what happened and where
     its results are."""
-    where = f"(partial results in {out})" if summary["written"] else \
+    where = f"(partial results in {out})" if summary.written else \
         f"(nothing to show: the earlier results in {out}, if any, are left as they were)"
     if interrupt.STATE.pending is not None:
         sig = interrupt.Interrupted(interrupt.STATE.pending)
-        done = "after the run was complete" if summary["status"] == "ok" else f"at t = {summary.get('t_end', 0):.3f} s"
-        where = where.replace("partial ", "") if summary["status"] == "ok" else where
+        done = "after the run was complete" if summary.ok else f"at t = {summary.t_end or 0.0:.3f} s"
+        where = where.replace("partial ", "") if summary.ok else where
         print(f"cosim: interrupted by {sig.name} {done} {where}", file=sys.stderr)
         return sig.exit_code
-    if summary["status"] != "ok":
-        print(f"cosim: {summary['status']}: {summary.get('message', '')} {where}", file=sys.stderr)
-    return STATUS_EXIT.get(summary["status"], 4)
+    if not summary.ok:
+        print(f"cosim: {summary.status.value}: {summary.message} {where}", file=sys.stderr)
+    return summary.status.exit_code()

@@ -86,12 +86,6 @@ def deferred():
         STATE.deferring -= 1
 
 
-def raise_pending():
-    """Raise Interrupted for a signal noted while deferred."""
-    if STATE.pending is not None and not STATE.deferring:
-        raise Interrupted(STATE.pending)
-
-
 WORKER_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 

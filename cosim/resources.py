@@ -58,9 +58,17 @@ NMS_MODELS = _nms_models_dir()
 THESIS_DATA = PACKAGE / "studies" / "data"         # transcribed thesis tables (package data)
 
 
+FMU_PACKAGE_PREFIX = "_nmsfmu_"     # + fmu_source_hash(): the package every FMU bundles its sources as
+
+
+def fmu_package() -> str:
+    """The name of the package the FMUs built from these sources bundle them as (build_fmus.py)."""
+    return FMU_PACKAGE_PREFIX + fmu_source_hash()
+
+
 def fmu_source_hash() -> str:
     """Hash of the sources every FMU bundles (nms_models, fmus_src): the FMUs' package name is
-    _nmsfmu_<hash>, so a run can tell FMUs built from other sources."""
+    fmu_package(), so a run can tell FMUs built from other sources."""
     h = hashlib.sha256()
     for path in sorted(NMS_MODELS.glob("*.py")) + sorted(FMUS_SRC.glob("*.py")) + sorted(FMUS_SRC.glob("*.c")):
         h.update(path.name.encode())

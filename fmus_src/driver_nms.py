@@ -1,7 +1,7 @@
 """DriverNMS FMU: the new NMS driver model (thesis chapters 3-5) around nms_models.driver."""
 from fmu_base import ThinSlave
 
-from nms_models import parameters as P
+from nms_models import parameters
 from nms_models.driver import CHOICES, INTERNAL_COPY, OUTPUTS, SWITCHES, DriverStepper, driver_from_parameters
 from nms_models.lti import MAX_STEP
 from nms_models.road import NAMED_ROADS
@@ -27,8 +27,8 @@ class DriverNMS(ThinSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.add_parameters(P.DRIVER)
-        self.add_parameters(P.PREVIEW)
+        self.add_parameters(parameters.DRIVER)
+        self.add_parameters(parameters.PREVIEW)
         self.add_parameters(INTERNAL_COPY)
         for name, (start, allowed, description) in CHOICES.items():
             self.add_choice(name, start, description, allowed or NAMED_ROADS)
@@ -39,7 +39,7 @@ class DriverNMS(ThinSlave):
         self.stepper = None
 
     def exit_initialization_mode(self):
-        values = {name: getattr(self, name) for name in (*P.DRIVER, *P.PREVIEW, *INTERNAL_COPY, *SWITCHES)}
+        values = {name: getattr(self, name) for name in (*parameters.DRIVER, *parameters.PREVIEW, *INTERNAL_COPY, *SWITCHES)}
         values.update({name: self.choice(name) for name in CHOICES})
         try:
             self.driver = driver_from_parameters(values)

@@ -21,7 +21,7 @@ import pickle
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-ENUM_SUFFIX = "_enum"
+from nms_models.parameters import ENUM_SUFFIX
 OUTPUT_BOUND = 1e9          # |output| beyond this is a diverged run, not a result
 _NOT_STATE = frozenset({"vars", "log_queue", "_names_by_vr", "enumerations"})
 

@@ -1,7 +1,7 @@
 """SteeringSystem FMU: wheel, column, rack, assist and ratio (interpretation D2) around nms_models.steering."""
 from fmu_base import ThinSlave
 
-from nms_models import parameters as P
+from nms_models import parameters
 from nms_models.lti import MAX_STEP
 from nms_models.steering import SteeringStepper, steering_from_parameters
 
@@ -29,13 +29,13 @@ class SteeringSystem(ThinSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.add_parameters(P.STEERING)
+        self.add_parameters(parameters.STEERING)
         self.add_inputs(INPUTS)
         self.add_outputs(OUTPUTS)
         self.stepper = None
 
     def exit_initialization_mode(self):
-        params = self.values_of(P.STEERING)
+        params = self.values_of(parameters.STEERING)
         if params["J_s"] <= 0 or params["m_r"] <= 0 or params["e"] == 0 or params["i_sw"] == 0:
             self.fail("SteeringSystem: J_s, m_r must be > 0 and e, i_sw non-zero")
         self.system = steering_from_parameters(params)

@@ -1,7 +1,7 @@
 """VehicleBicycle FMU: 2-DOF bicycle with linear or Pacejka tyres around nms_models.vehicle."""
 from fmu_base import ThinSlave
 
-from nms_models import parameters as P
+from nms_models import parameters
 from nms_models.lti import MAX_STEP
 from nms_models.vehicle import TYRE_MODELS, BicycleVehicle, VehicleStepper
 
@@ -28,14 +28,14 @@ class VehicleBicycle(ThinSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.add_parameters(P.VEHICLE)
+        self.add_parameters(parameters.VEHICLE)
         self.add_choice("tyre_model", "linear", "tyre model: " + " | ".join(TYRE_MODELS), TYRE_MODELS)
         self.add_inputs(INPUTS)
         self.add_outputs(OUTPUTS)
         self.stepper = None
 
     def exit_initialization_mode(self):
-        params = self.values_of(P.VEHICLE)
+        params = self.values_of(parameters.VEHICLE)
         for name in ("vx", "m", "Iz", "a", "b"):
             if params[name] <= 0:
                 self.fail(f"VehicleBicycle: {name} must be > 0, got {params[name]}")

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from . import parameters as P
+from . import parameters
 from . import road as road_module
 from .internal_model import INTERNAL_MODELS, arm_steering_vehicle, make_internal_model
 from .lti import DelayLine, LinearSystem, RampHoldDiscretisation
@@ -50,7 +50,8 @@ SWITCHES = {
     "enable_correction": (True, "correction torque PID active (5.1.2)"),
 }
 # The driver's own copy of the plant parameters (interpretation D8), as im_<name>
-INTERNAL_COPY = {f"im_{k}": v for k, v in {**P.VEHICLE, **P.STEERING}.items() if k in P.INTERNAL_MODEL_COPY}
+INTERNAL_COPY = {f"im_{k}": v for k, v in {**parameters.VEHICLE, **parameters.STEERING}.items()
+                 if k in parameters.INTERNAL_MODEL_COPY}
 OUTPUTS = {
     "T_hand": "hand torque on the steering wheel [N.m]",
     "sw_angle_desired": "desired steering-wheel angle after the visual lag [rad]",
@@ -69,7 +70,8 @@ OUTPUTS = {
 
 def default_parameters() -> dict:
     """Every parameter of the driver (the DriverNMS FMU's parameters) at its default."""
-    return {**P.values(P.DRIVER), **P.values(P.PREVIEW), **{k: p.value for k, p in INTERNAL_COPY.items()},
+    return {**parameters.values(parameters.DRIVER), **parameters.values(parameters.PREVIEW),
+            **{k: p.value for k, p in INTERNAL_COPY.items()},
             **{k: c[0] for k, c in CHOICES.items()}, **{k: s[0] for k, s in SWITCHES.items()}}
 
 
@@ -83,7 +85,7 @@ def driver_from_parameters(values: dict) -> "NMSDriver":
     """The configured driver from a flat set of DriverNMS parameter values, missing ones at their
     defaults: the one assembly that the FMU and the monolithic reference share."""
     v = {**default_parameters(), **values}
-    params = {k: v[k] for k in (*P.DRIVER, *P.PREVIEW)}
+    params = {k: v[k] for k in (*parameters.DRIVER, *parameters.PREVIEW)}
     internal = {k[3:]: v[k] for k in INTERNAL_COPY}
     road = driver_road(v)[0] if v["desired_source"] == "preview" else None
     return NMSDriver(params, internal, v["variant"], v["visual_delay"], v["desired_source"], road,

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import parameters as P
+from . import parameters
 from .lti import LinearSystem, RampHoldDiscretisation
 
 OUTPUTS = ("sw_angle", "sw_rate", "delta_front", "x_rack", "T_column", "T_assist", "F_rack")
@@ -21,7 +21,7 @@ OUTPUTS = ("sw_angle", "sw_rate", "delta_front", "x_rack", "T_column", "T_assist
 
 def steering_from_parameters(values: dict) -> LinearSystem:
     """From SteeringSystem FMU parameter values, missing ones at Table 2's."""
-    return steering_system(**{**P.values(P.STEERING), **values})
+    return steering_system(**{**parameters.values(parameters.STEERING), **values})
 
 
 def steering_system(J_s, b_sw, k_s, b_s, m_r, b_r, r_swr, i_sw, e, K_assist, **_ignored) -> LinearSystem:

@@ -10,19 +10,20 @@ import math
 
 import numpy as np
 
-from . import parameters as P
+from . import parameters
 from .lti import LinearSystem, RampHoldDiscretisation
 from .tyres import linear_lateral_force, pacejka_lateral_force
 
 
 TYRE_MODELS = ("linear", "pacejka")
+STANDARD_GRAVITY = 9.80665       # m/s2 per g
 
 
 class BicycleVehicle:
     @classmethod
     def from_parameters(cls, values: dict) -> "BicycleVehicle":
         """From VehicleBicycle FMU parameter values (and tyre_model), missing ones at Table 2-3's."""
-        return cls(**{**P.values(P.VEHICLE), "tyre_model": "linear", **values})
+        return cls(**{**parameters.values(parameters.VEHICLE), "tyre_model": "linear", **values})
 
     def __init__(self, vx, m, Iz, a, b, C_f, C_r, tyre_model="linear",
                  pac_B=9.0, pac_C=2.4, pac_D=8500.0, pac_E=1.0, **_ignored):

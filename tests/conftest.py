@@ -23,15 +23,13 @@ def run_scenario(fmu_dir, tmp_path_factory):
     """run_scenario(name, **overrides) -> (summary, results table); cached per arguments."""
     from cosim.master import read_results
     from cosim.nms.system import run as nms_run
-    from cosim.nms.scenarios import scenario
+    from cosim.nms.scenarios import Scenario
     cache = {}
 
     def run(name, step=None, sets=(), output_interval=None, vehicle_file=None):
         key = (name, step, tuple(sets), output_interval, vehicle_file)
         if key not in cache:
-            sc = scenario.load(name)
-            scenario.apply_overrides(sc, list(sets))
-            scenario.set_numerics(sc, step=step, output_interval=output_interval)
+            sc = Scenario.load(name, sets, step=step, output_interval=output_interval)
             out = tmp_path_factory.mktemp(name)
             summary = nms_run.run(sc, out, fmu_dir=fmu_dir, plots=False, vehicle_file=vehicle_file)
             cache[key] = (summary, read_results(out / "results.csv"), out)

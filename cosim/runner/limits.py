@@ -5,6 +5,7 @@ far outside anything validated (and delay lines hold delay / step samples)."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 MAX_STEPS, MIN_STEP = 1e7, 1e-6
 MAX_MEMORY, MAX_DISK = 2 * 2 ** 30, 4 * 2 ** 30      # bytes: recorded series in memory, results.csv
@@ -33,3 +34,18 @@ def problems(size: dict, step: float) -> list[str]:
         found.append(f"{size['rows']:.3g} rows need about {size['disk_bytes'] / 2 ** 30:.3g} GiB on disk "
                      f"(limit {MAX_DISK / 2 ** 30:g} GiB)")
     return found
+
+
+@dataclass(frozen=True)
+class Assessment:
+    """The size of a run and what is wrong with it, for the caller to blame in its own words."""
+    size: dict                  # estimate(...)
+    countable: bool             # False: more macro steps than a float counts exactly (not even --allow-large)
+    problems: list              # problems(...), [] when allow_large
+
+
+def assess(duration: float, step: float, output_interval: float, columns: int,
+           allow_large: bool = False) -> Assessment:
+    """The one size check of a run before it starts (scenarios and cosim simulate alike)."""
+    size = estimate(duration, step, output_interval, columns)
+    return Assessment(size, size["steps"] <= COUNTABLE_STEPS, [] if allow_large else problems(size, step))

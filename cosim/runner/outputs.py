@@ -134,9 +134,6 @@ class OutputFolder:
     def staged(self, name: str) -> Path:
         return self.staging / name
 
-    def final(self, name: str) -> Path:
-        return self.path / name
-
     def commit(self):
         """Move the staged files and folders in, then remove the earlier run's ones that were
         not written again."""

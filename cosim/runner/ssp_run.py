@@ -5,13 +5,14 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from ..master import CsvRecorder, FixedStepAlgorithm, UserError
+from ..master import FixedStepAlgorithm, UserError
 from ..master.model_description import ModelDescription, file_digest
 from ..master.ssp import SspModel, read_ssp
 from ..master.ssp.common import ANNOTATION_TYPE, SSD_NAME
-from . import limits
-from .outputs import OutputFolder, write_json
+from . import flow, limits
+from .outputs import OutputFolder
 from .stopping import interruptible
+from .summary import RunSummary, Status
 
 
 def numerics(model: SspModel, stop_time=None, step=None, output_interval=None, allow_large=False):
@@ -41,9 +42,8 @@ def numerics(model: SspModel, stop_time=None, step=None, output_interval=None, a
         raise UserError("--output-interval" if output_interval is not None else where, "output interval",
                         f"{interval:g} s is shorter than the step {h:g} s", "give an output interval >= the step")
     columns = sum(1 for inst in model.system.instances.values() for v in ModelDescription.read(inst.fmu, where, f"{inst.name}.fmu").outputs())
-    size = limits.estimate(stop, h, interval, columns)
-    problems = ["cannot be counted"] if size["steps"] > limits.COUNTABLE_STEPS else \
-        [] if allow_large else limits.problems(size, h)
+    verdict = limits.assess(stop, h, interval, columns, allow_large)
+    problems = verdict.problems if verdict.countable else ["cannot be counted"]
     if problems:
         raise UserError("--stop-time" if stop_time is not None else where, "stop time",
                         f"run too large: {'; '.join(problems)} (stop time {stop:g} s, step {h:g} s, "
@@ -52,27 +52,17 @@ def numerics(model: SspModel, stop_time=None, step=None, output_interval=None, a
     return stop, h, interval
 
 
-def simulate(path, out, stop_time=None, step=None, output_interval=None, observers=(), allow_large=False) -> dict:
+def simulate(path, out, stop_time=None, step=None, output_interval=None, observers=(),
+             allow_large=False) -> RunSummary:
     """Run an SSP on the master: out/results.csv (every Real output, instance.variable) and
-    out/summary.json. Returns the summary."""
+    out/summary.json (flow.py). Returns the summary."""
     model = read_ssp(path)
     stop, h, interval = numerics(model, stop_time, step, output_interval, allow_large)
     execution = interruptible(model.system, FixedStepAlgorithm(h), interval, observers=list(observers))
-    summary = {"ssp": str(model.file), "sha256": file_digest(model.file), "name": model.name, "status": "running",
-               "stop_time": stop, "step": h, "output_interval": interval,
-               "instances": {n: str(Path(i.fmu).name) for n, i in model.system.instances.items()},
-               "start_values": {n: i.start_values for n, i in model.system.instances.items()},
-               "ignored_connections": model.ignored_connections}
-    with OutputFolder(out, "--out", owned=("results.csv", "summary.json")) as folder:
-        execution.observers.insert(0, CsvRecorder(folder.staged("results.csv")))
-        write_json(folder.staged("summary.json"), summary, indent=2)
-        result = execution.run(until=stop)
-        summary.update(status=result.status, message=result.message, t_end=result.t_end, steps=result.steps,
-                       wall_seconds=round(result.wall_seconds, 3))
-        if result.status != "ok":
-            summary["partial"] = True
-        write_json(folder.staged("summary.json"), summary, indent=2)
-        if result.steps or result.status == "ok":
-            folder.commit()
-        summary["written"] = folder.committed
-    return summary
+    summary = RunSummary.begin({
+        "ssp": str(model.file), "sha256": file_digest(model.file), "name": model.name, "status": Status.RUNNING,
+        "stop_time": stop, "step": h, "output_interval": interval,
+        "instances": {n: str(Path(i.fmu).name) for n, i in model.system.instances.items()},
+        "start_values": {n: i.start_values for n, i in model.system.instances.items()},
+        "ignored_connections": model.ignored_connections})
+    return flow.execute(execution, stop, summary, OutputFolder(out, "--out", owned=("results.csv", "summary.json")))

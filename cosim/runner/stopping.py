@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from .. import interrupt
 from ..master import Execution, StopRun
+from .summary import Status
 
 
 def stop_on_signal(t: float):
     """step_finished of every execution of the tool: a signal noted under interrupt.handled()
     ends the run before the next macro step."""
     if interrupt.STATE.pending is not None:
-        raise StopRun("interrupted", f"{interrupt.Interrupted(interrupt.STATE.pending).name} at t = {t:.4f} s")
+        raise StopRun(Status.INTERRUPTED.value, f"{interrupt.Interrupted(interrupt.STATE.pending).name} at t = {t:.4f} s")
 
 
 def interruptible(system, algorithm, output_interval=None, manipulators=(), observers=()) -> Execution:

@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+from ..runner.summary import Status
+
 
 @dataclass(frozen=True)
 class Claim:
@@ -41,7 +43,7 @@ def fmt(x):
 def _cell(results, plant, par, value, env, cost):
     for r in results["table6"]:
         if (r["plant"], r["parameter"], r["value"], r["environment"]) == (plant, par, value, env):
-            return r.get(cost) if r["status"] == "ok" else None
+            return r.get(cost) if r["status"] == Status.OK else None
     raise KeyError((plant, par, value, env))
 
 
@@ -133,7 +135,7 @@ def c_runs(key, better_than=None, status=None):
         if status is not None:
             return verdict(runs[key]["status"] == status, f"status {runs[key]['status']}")
         a, b = runs[key], runs[better_than]
-        if a["status"] != "ok" or b["status"] != "ok":
+        if a["status"] != Status.OK or b["status"] != Status.OK:
             return verdict(False, f"{key}: {a['status']}, {better_than}: {b['status']}")
         ja, jb = a["metrics"]["J_P"], b["metrics"]["J_P"]
         return verdict(ja < jb, f"J_P {ja:.3g} vs {jb:.3g} m^2")
@@ -155,11 +157,11 @@ CLAIMS = [
     Claim("front_half_tracks_worse", "6.3", "An understeering car (front stiffness x0.5, unknown to the driver) tracks worse",
           c_runs("dlc_80", "dlc_80_front_half")),
     Claim("rear_sixth_uncontrollable", "6.3", "Rear stiffness at one sixth of the front: the car becomes uncontrollable",
-          c_runs("dlc_80_rear_sixth", status="uncontrollable")),
+          c_runs("dlc_80_rear_sixth", status=Status.UNCONTROLLABLE)),
     Claim("im_second_order_beats_full", "6.4", "The 2nd-order internal model outperforms the full one in the lane change",
           c_runs("dlc_80_im_second_order", "dlc_80")),
     Claim("im_zeroth_order_fails", "6.4", "The 0th-order internal model cannot complete the lane change",
-          c_runs("dlc_80_im_zeroth_order", status="uncontrollable")),
+          c_runs("dlc_80_im_zeroth_order", status=Status.UNCONTROLLABLE)),
     Claim("best_p_high_gain_cocontraction", "6.5", "Best performance with a high lateral-error gain and with maximum co-contraction", c_table_best_p),
     Claim("low_mw_low_gains", "6.5", "Lowest mental workload when the preview gains are low", c_table_low_mw),
     Claim("pw_ucc_zero", "6.6", "Optimal u_cc for PW is 0 in all environments", c_pw_ucc_zero),

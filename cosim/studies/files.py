@@ -7,7 +7,7 @@ from pathlib import Path
 from .. import resources
 from ..master import UserError
 from ..nms.scenarios.toml_checks import read_toml
-from ..nms.scenarios.scenario import resolve
+from ..nms.scenarios import resolve
 
 STUDY_FOLDERS = {"sweep": "sweeps", "optimize": "optimizations"}   # head table -> shipped folder
 

@@ -32,16 +32,17 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from ..master import UserError
-from ..nms.results.metrics import normalised
+from ..nms.results.metrics import COSTS, normalised
 from ..nms.results.plots import pyplot
 from ..runner.outputs import dumps
+from ..runner.summary import Status
 from .files import OptionalKey, blame, literal, read_study, study_path
 from .runs import Batch, RunSpec
 
 PENALTY = 1e6
 GRID = 9
 FLAT = 1e-3          # relative spread below which a cost is indifferent
-MOODS = ("P", "MW", "PW", "TOT")
+MOODS = COSTS                  # an optimisation minimises one cost: its mood
 OUTPUT_FILES = ("optima.csv", "optima.json", "optimum_*.png")
 FIELDS = {"optimize": {"name": str, "description": str, "thesis": str, "base_set": list, "moods": list,
                        "feel_target": OptionalKey(dict, None)},
@@ -154,7 +155,7 @@ class Costs:
         return cost
 
     def _mood(self, res: dict, mood: str) -> float:
-        if res["status"] != "ok" or self.ref["status"] != "ok":
+        if res["status"] != Status.OK or self.ref["status"] != Status.OK:
             return PENALTY
         return normalised(res["metrics"], self.ref["metrics"])[mood]
 
@@ -179,7 +180,7 @@ class FeelTarget:
     def __call__(self, x: float, mood: str = "feel") -> float:
         x = round(float(x), 12)
         res = self.feel.result(x)
-        value = res["metrics"].get(self.target["metric"]) if res["status"] == "ok" else None
+        value = res["metrics"].get(self.target["metric"]) if res["status"] == Status.OK else None
         cost = self.cost(x, self.target["cost"])
         miss = PENALTY if value is None or cost > self.target["max_cost"] else abs(value / self.target["value"] - 1.0)
         self.points[x] = {"feel": miss, self.target["metric"]: value, self.target["cost"]: cost}

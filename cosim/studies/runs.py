@@ -30,13 +30,16 @@ from dataclasses import dataclass
 from multiprocessing.context import SpawnContext, SpawnProcess
 from pathlib import Path
 
+from nms_models.road import NAMED_ROADS
+
 from .. import interrupt, resources
 from ..master import UserError
-from ..master.model_description import ModelDescription
+from ..master.model_description import ModelDescription, file_digest
 from ..runner.outputs import dumps, usable_folder
+from ..runner.summary import RunSummary, Status
 from ..nms.results import metrics
-from ..nms.system import run, wiring
-from ..nms.scenarios import scenario
+from ..nms.system import build, run, wiring
+from ..nms import scenarios
 from ..nms.vehicles.mapping import load_vehicle_swap
 
 DEFAULT_CACHE = resources.default_cache_dir()      # .cache/runs of a clone (cosim/resources.py)
@@ -59,15 +62,12 @@ def code_id() -> str:
 @dataclass(frozen=True)
 class RunSpec:
     scenario: str                    # name in scenarios/ or a TOML path
-    sets: tuple[str, ...] = ()       # INSTANCE.PARAM=VALUE (or scenario.KEY=VALUE)
+    sets: tuple[str, ...] = ()       # INSTANCE.PARAM=VALUE (or scenarios.KEY=VALUE)
     step: float | None = None
     vehicle: str | None = None       # a --vehicle file: your vehicle FMU in place of ours
 
-    def load(self) -> scenario.Scenario:
-        sc = scenario.load(self.scenario)
-        scenario.apply_overrides(sc, list(self.sets))
-        scenario.set_numerics(sc, step=self.step)
-        return sc
+    def load(self) -> scenarios.Scenario:
+        return scenarios.Scenario.load(self.scenario, self.sets, step=self.step)
 
     def key(self, build: str, defaults: dict | None = None) -> str:
         """defaults: instance -> {parameter: start value} of the FMUs (fmu_defaults); with them,
@@ -76,25 +76,24 @@ class RunSpec:
         sc = self.load()
         road = sc.experiment.road
         driver_road = sc.parameters.values["driver"].get("road", road)
-        roads = [Path(r).read_text() for r in {road, driver_road} if r not in ("iso3888_1", "straight")]
+        roads = [Path(r).read_text() for r in {road, driver_road} if r not in NAMED_ROADS]
         vehicle = None
         if self.vehicle is not None:        # the mapping file's text and the bytes of its FMU
             swap = load_vehicle_swap(self.vehicle)
-            vehicle = [swap.path.read_text(), run.file_digest(swap.instance.fmu)]
+            vehicle = [swap.path.read_text(), file_digest(swap.instance.fmu)]
         sets = sorted(self.sets) if defaults is None or self.vehicle is not None else self.acting_sets(sc, defaults)
         blob = json.dumps([sc.file.read_text(), sorted(roads), sets, self.step, build, code_id()]
                           + ([vehicle] if vehicle else []))
         return hashlib.sha256(blob.encode()).hexdigest()[:24]
 
-    def acting_sets(self, sc: scenario.Scenario, defaults: dict) -> list[str]:
-        """The overrides as they act on the run (sc: this spec loaded): the scenario.KEY ones as
+    def acting_sets(self, sc: scenarios.Scenario, defaults: dict) -> list[str]:
+        """The overrides as they act on the run (sc: this spec loaded): the scenarios.KEY ones as
         written and in their order (each may change anything), then every start value that differs
         from the one without any INSTANCE.PARAM override (the scenario's, else the FMU's)."""
         scenario_sets = [s for s in self.sets if s.partition(".")[0].strip() == "scenario"]
         if len(scenario_sets) == len(self.sets):
             return scenario_sets
-        base = scenario.load(self.scenario)
-        scenario.apply_overrides(base, scenario_sets)
+        base = scenarios.Scenario.load(self.scenario, scenario_sets, step=self.step)   # sc's numerics: checked alike
         acting = []
         for inst, values in sc.parameters.values.items():
             for name, value in values.items():
@@ -123,9 +122,9 @@ def fmu_defaults(fmu_dir: str, build: str) -> dict:
 def fmu_build_id(fmu_dir: Path) -> str:
     """Hash of the FMU files: a rebuilt FMU invalidates the cache."""
     h = hashlib.sha256()
-    run.check_built(fmu_dir)
+    build.check_built(fmu_dir)
     for instance in wiring.INSTANCES:
-        h.update(run.file_digest(wiring.fmu_path(fmu_dir, instance)).encode())
+        h.update(file_digest(wiring.fmu_path(fmu_dir, instance)).encode())
     return h.hexdigest()[:16]
 
 
@@ -136,25 +135,29 @@ def cached_run(spec: RunSpec, fmu_dir: Path, cache_dir: Path = DEFAULT_CACHE) ->
     key = spec.key(build, fmu_defaults(str(Path(fmu_dir).resolve()), build))
     hit = cache.get(key)
     if hit is None:
-        hit = run_one(spec, str(fmu_dir))
+        hit = run_one(spec, str(fmu_dir), str(cache.identified))
         cache.put(key, hit)
     return hit
 
 
-def run_one(spec: RunSpec, fmu_dir: str) -> dict:
-    """One simulation in memory (no files, no plots): status, message, metrics."""
-    return result_of(run.run(spec.load(), None, fmu_dir=Path(fmu_dir), vehicle_file=spec.vehicle, plots=False))
+def run_one(spec: RunSpec, fmu_dir: str, identify_cache: str | None = None) -> dict:
+    """One simulation in memory (no files, no plots): status, message, metrics; a swapped
+    vehicle's identification cached in identify_cache (the run cache's identified/)."""
+    return result_of(run.run(spec.load(), None, fmu_dir=Path(fmu_dir), vehicle_file=spec.vehicle, plots=False,
+                             identify_cache=Path(identify_cache) if identify_cache else None))
 
 
-def result_of(summary: dict) -> dict:
-    """What the cache keeps of a run's summary."""
-    return {"status": summary["status"], "message": summary.get("message", ""),
-            "metrics": summary["metrics"], "wall_seconds": summary.get("wall_seconds")}
+def result_of(summary: RunSummary) -> dict:
+    """What the cache keeps of a run's summary: a plain dict of strings and numbers (JSON on
+    disk, pickled to and from the workers), the status as its string."""
+    return {"status": summary.status.value, "message": summary.message,
+            "metrics": summary.metrics, "wall_seconds": summary.record.get("wall_seconds")}
 
 
-def run_into(spec: RunSpec, out: str, fmu_dir: str, plots: bool) -> dict:
+def run_into(spec: RunSpec, out: str, fmu_dir: str, plots: bool, identify_cache: str | None = None) -> dict:
     """One simulation written to a folder (results.csv, summary.json, plots): its summary."""
-    return run.run(spec.load(), Path(out), fmu_dir=Path(fmu_dir), vehicle_file=spec.vehicle, plots=plots)
+    return run.run(spec.load(), Path(out), fmu_dir=Path(fmu_dir), vehicle_file=spec.vehicle, plots=plots,
+                   identify_cache=Path(identify_cache) if identify_cache else None)
 
 
 class _QuietSpawnProcess(SpawnProcess):
@@ -171,7 +174,7 @@ class _QuietSpawn(SpawnContext):
     Process = _QuietSpawnProcess
 
 
-CACHEABLE = ("ok", "uncontrollable", "failed")      # what the simulation decided; never "interrupted"
+CACHEABLE = (Status.OK, Status.UNCONTROLLABLE, Status.FAILED)   # what the simulation decided; never interrupted
 
 
 def _worker_start(parent: int):
@@ -192,10 +195,21 @@ def normalised_costs(m: dict, reference: str, step: float, fmu_dir: Path, cache_
     empty when the reference run is not ok. With a swapped vehicle the reference drives the
     same vehicle (the --vehicle file and the --set vehicle.* values given in sets)."""
     ref = cached_run(RunSpec(reference, tuple(sets), step, vehicle), Path(fmu_dir), cache_dir or DEFAULT_CACHE)
-    if ref["status"] != "ok":
+    if ref["status"] != Status.OK:
         return {}
     return {**metrics.normalised(m, ref["metrics"]), "reference_run": reference,
             **({"reference_vehicle": vehicle} if vehicle else {})}
+
+
+def reference_costs(sc: scenarios.Scenario, fmu_dir: Path, vehicle: str | None = None, sets=(), cache_dir=None):
+    """run.run's extra_metrics for a scenario with a reference run: summary -> the run's
+    normalised costs (normalised_costs); None when the scenario names no reference run. With a
+    swapped vehicle the reference drives it too, with the --set vehicle.* values among `sets`."""
+    if not sc.costs.reference:
+        return None
+    vehicle_sets = tuple(x for x in sets if x.startswith("vehicle.")) if vehicle else ()
+    return lambda summary: normalised_costs(summary["metrics"], sc.costs.reference, sc.numerics.step, fmu_dir,
+                                            cache_dir, vehicle=vehicle, sets=vehicle_sets)
 
 
 class RunCache:
@@ -203,6 +217,7 @@ class RunCache:
 
     def __init__(self, directory: Path, where: str = "--cache"):
         self.dir = usable_folder(directory, where, "cache folder")
+        self.identified = self.dir / "identified"     # swapped vehicles' identifications (vehicles/identify.py)
 
     def get(self, key: str) -> dict | None:
         """The cached result, or None when absent, unreadable or not of a result's shape."""
@@ -306,7 +321,7 @@ class Batch:
     def check(self, spec: RunSpec):
         """Everything about a run that can be checked without running it: the scenario, its
         overrides and size, every parameter name against the FMUs."""
-        run.prepare(spec.load(), Path(self.fmu_dir), spec.vehicle)
+        build.prepare(spec.load(), Path(self.fmu_dir), spec.vehicle)
 
     def check_target(self, target: str, where: str, field: str):
         """A study's INSTANCE.PARAM names a parameter of one of our FMUs."""
@@ -337,8 +352,9 @@ class Batch:
                 return done
             self._tick(total=1)
         try:
-            inner = self.client.submit(run_one, spec, self.fmu_dir, pure=False) if self.client else \
-                self.pool.submit(run_one, spec, self.fmu_dir)
+            identified = str(self.cache.identified)
+            inner = self.client.submit(run_one, spec, self.fmu_dir, identified, pure=False) if self.client else \
+                self.pool.submit(run_one, spec, self.fmu_dir, identified)
         except BaseException:                  # a broken pool: no point may wait forever on it
             with self._lock:
                 del self._inflight[key]
@@ -356,7 +372,7 @@ class Batch:
             except BaseException as err:       # a worker that broke or was stopped: nothing to cache
                 with self._lock:
                     del self._inflight[key]
-                status = "interrupted" if self._closed else "failed"
+                status = (Status.INTERRUPTED if self._closed else Status.FAILED).value
                 done.set_result({"status": status, "message": f"worker: {type(err).__name__}: {err}", "metrics": {}})
                 return
             stored = self.cache.put(key, result)
@@ -382,9 +398,11 @@ class Batch:
         if self._closed:
             raise RuntimeError("the batch is closed: no run can be submitted")
         if self.pool is None:
-            summaries = [run_into(spec, str(out), self.fmu_dir, plots) for spec, out, plots in jobs]
+            summaries = [run_into(spec, str(out), self.fmu_dir, plots, str(self.cache.identified))
+                         for spec, out, plots in jobs]
         else:
-            futures = [self.pool.submit(run_into, spec, str(out), self.fmu_dir, plots) for spec, out, plots in jobs]
+            futures = [self.pool.submit(run_into, spec, str(out), self.fmu_dir, plots, str(self.cache.identified))
+                       for spec, out, plots in jobs]
             summaries = [f.result() for f in futures]
         # the same simulation as the spec's in-memory run (files and plots change no number): a
         # later submit of the spec finds it in the cache instead of computing it again

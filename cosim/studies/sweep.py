@@ -19,12 +19,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..master import UserError
-from ..nms.results.metrics import normalised
+from ..nms.results.metrics import COSTS, normalised
 from ..runner.outputs import dumps
+from ..runner.summary import Status
 from .files import OptionalKey, blame, literal, read_study, study_path
 from .runs import Batch, RunSpec
 
-COSTS = ("P", "MW", "PW", "TOT")
 OUTPUT_FILES = ("results.csv", "results.json", "table.md", "table.html")
 FIELDS = {"sweep": {"name": str, "description": str, "thesis": str},
           "environment": {"name": str, "label": str, "scenario": str, "metrics": OptionalKey(list, [])},
@@ -98,11 +98,11 @@ def run(sweep: Sweep, batch: Batch) -> list[dict]:
         res = fut.result()
         row = {"plant": plant, "parameter": par, "value": value, "environment": env, "status": res["status"]}
         if metrics_of[env]:                         # an environment of metrics, not of costs
-            row.update({k: res["metrics"].get(k) for k in metrics_of[env]} if res["status"] == "ok" else {})
+            row.update({k: res["metrics"].get(k) for k in metrics_of[env]} if res["status"] == Status.OK else {})
             rows.append(row)
             continue
         ref = ref_results[env]
-        if res["status"] == "ok" and ref["status"] == "ok":
+        if res["status"] == Status.OK and ref["status"] == Status.OK:
             m = res["metrics"]
             for k in ("J_P", "J_MW", "J_PW", "cocontraction_time_factor_e"):
                 row[k] = m[k]
@@ -152,13 +152,13 @@ def columns(env: dict) -> list:
 
 
 def _cell(r, ref, cost):
-    if r["status"] != "ok":
+    if r["status"] != Status.OK:
         return "Uncontr.", "uncontr"
     v = r[cost]
     if cost not in COSTS:                      # a metric: no better or worse without a direction
         return ("" if v is None else f"{v:.4g}"), ""
     colour = ""
-    if ref["status"] == "ok" and ref[cost] > 0:
+    if ref["status"] == Status.OK and ref[cost] > 0:
         colour = "better" if v <= 0.9 * ref[cost] else "worse" if v >= 1.1 * ref[cost] else ""
     return f"{v:.4g}", colour
 

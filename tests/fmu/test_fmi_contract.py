@@ -59,8 +59,8 @@ def test_every_declared_real_start_is_the_value_the_fmu_starts_with(fmu_dir, mod
 
 
 def test_fmpy_without_arguments_runs_the_default_experiment(fmu_dir, tmp_path, monkeypatch):
-    """Before, FMPy's CLI picked 70 ms for DriverNMS alone and got sw_angle 3.1e9 rad with
-    status OK; now the DefaultExperiment gives 1 s at 1 ms."""
+    """FMPy's CLI without arguments runs the DefaultExperiment, 1 s at 1 ms; a step FMPy picks
+    itself (70 ms for DriverNMS alone) would give sw_angle 3.1e9 rad with status OK."""
     monkeypatch.chdir(tmp_path)
     for model in MODELS:
         result = fmpy.simulate_fmu(str(fmu_dir / f"{model}.fmu"))
@@ -71,8 +71,8 @@ def test_fmpy_without_arguments_runs_the_default_experiment(fmu_dir, tmp_path, m
 
 @pytest.mark.parametrize("model", MODELS)
 def test_state_restore_and_deserialise_continue_bit_identically(fmu_dir, model):
-    """Before, a restore set only the declared variables: VehicleBicycle's Y after 500 more steps
-    came out 2.127 m where the first pass gave 1.042 m. Now the whole instance is restored."""
+    """A restore sets the whole instance, not only the declared variables (with those alone,
+    VehicleBicycle's Y after 500 more steps comes out 2.127 m where the first pass gives 1.042 m)."""
     slave = started(fmu_dir, model)
     t_half, _ = advance(slave, model, 0.0, [1e-3] * 700)
     state = slave.fmu.getFMUstate()
@@ -94,9 +94,8 @@ def test_state_restore_and_deserialise_continue_bit_identically(fmu_dir, model):
 
 @pytest.mark.parametrize("model", MODELS)
 def test_a_changed_step_continues_as_a_new_discretisation(fmu_dir, model):
-    """Before, VehicleBicycle and SteeringSystem accepted a changed step and integrated with the
-    first one (X = 16.67 m where 22.22 m is right) and DriverNMS failed. Now each step is taken
-    with its own length: outputs at common times agree with the fixed-step run to the
+    """Each step is taken with its own length (integrated with the first one, X would be 16.67 m
+    where 22.22 m is right): outputs at common times agree with the fixed-step run to the
     integration error (preview_angle is the input sample at the step's start, 1 or 2 ms back:
     not compared)."""
     steps = [1e-3] * 200 + [2e-3] * 200 + [0.5e-3] * 400      # 0.2 s, 0.4 s, 0.2 s
@@ -198,8 +197,8 @@ def test_contradicting_or_unknown_enumeration_values_are_refused(fmu_dir, start_
 
 
 def test_the_reason_of_an_error_reaches_a_host_that_did_not_ask_for_debug_logging(fmu_dir, tmp_path, monkeypatch):
-    """pythonfmu passes messages only with debug logging on: FMPy's simulate_fmu (debug logging
-    off) used to say 'status 3' and nothing else. The loader always passes errors."""
+    """pythonfmu passes messages only with debug logging on, so FMPy's simulate_fmu (debug
+    logging off) would say 'status 3' and nothing else; the loader always passes errors."""
     monkeypatch.chdir(tmp_path)
     messages = []
 

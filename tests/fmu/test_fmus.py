@@ -7,6 +7,7 @@ from fmpy.validation import validate_fmu
 
 import build_fmus
 from cosim.nms.system.wiring import MODEL_OF
+from cosim.resources import FMU_PACKAGE_PREFIX
 
 MODELS = tuple(MODEL_OF.values())
 
@@ -64,7 +65,7 @@ def test_each_build_bundles_its_core_under_a_build_unique_name(fmu_dir):
     names = set()
     for model in MODELS:
         with zipfile.ZipFile(fmu_dir / f"{model}.fmu") as z:
-            pkgs = {n.split("/")[1] for n in z.namelist() if n.startswith("resources/_nmsfmu_")}
+            pkgs = {n.split("/")[1] for n in z.namelist() if n.startswith(f"resources/{FMU_PACKAGE_PREFIX}")}
         assert len(pkgs) == 1
         names |= pkgs
     assert len(names) == 1                             # one build: one shared, identical core
@@ -75,6 +76,6 @@ def test_fmus_in_a_run_execute_their_packed_code(run_scenario):
     leak, or in-process runs (like these tests) would exercise the build's code, not the FMU's."""
     import sys
     run_scenario("ff_step")
-    bundled = [m for name, m in sys.modules.items() if name.startswith("_nmsfmu_") and getattr(m, "__file__", None)]
+    bundled = [m for name, m in sys.modules.items() if name.startswith(FMU_PACKAGE_PREFIX) and getattr(m, "__file__", None)]
     assert bundled
     assert all("/resources/" in m.__file__ for m in bundled)

@@ -97,7 +97,8 @@ def test_changing_the_cost_or_road_code_invalidates_the_cached_runs(user_scenari
     runs.code_id.cache_clear()
     try:
         assert spec.key("build") == key                     # the same code: the same key
-        path = next(c for c in copies if str(c).endswith(module.split("/")[0])) / module.split("/")[1]
+        top, _, inner = module.partition("/")
+        path = next(c for c in copies if c.name == top) / inner
         assert old in path.read_text()
         path.write_text(path.read_text().replace(old, new, 1))
         runs.code_id.cache_clear()
@@ -153,8 +154,8 @@ def test_a_batch_computes_a_run_once_and_then_serves_it_from_the_cache(user_scen
 
 
 def test_bad_input_found_in_a_worker_reaches_the_caller_whole_and_nothing_waits_forever(user_scenario, fmu_dir, tmp_path):
-    """A UserError raised in a worker process used to break the pool (it could not be
-    unpickled), and a point whose submission failed stayed 'in flight' for ever."""
+    """A UserError raised in a worker process survives pickling (else it breaks the pool), and
+    a point whose submission failed does not stay 'in flight' for ever."""
     import pickle
     from cosim.master import StopRun, UserError
     err = pickle.loads(pickle.dumps(UserError("f.toml", "driver.nope", "unknown", "fix it")))

@@ -104,7 +104,7 @@ def test_set_changes_the_run(capsys, tmp_path, fmu_dir):
 
 
 def test_list_without_a_scenario_folder_refuses_instead_of_printing_nothing(capsys, tmp_path, monkeypatch):
-    from cosim.nms.scenarios import scenario
+    from cosim.nms.scenarios import listing as scenario
     monkeypatch.setattr(scenario, "SCENARIO_DIR", tmp_path / "nowhere")
     code, out, err = run_cli(capsys, "list")
     assert code == 2 and out == ""
@@ -190,8 +190,8 @@ def _fmu_refuses_at_initialisation(fmu_dir, out):
     """A run whose driver FMU raises in initialisation: a choice the scenario checks would
     refuse, put past them (the FMU's own check is what is tested)."""
     from cosim.nms.system import run
-    from cosim.nms.scenarios import scenario
-    sc = scenario.load("ff_step")
+    from cosim.nms import scenarios as scenario
+    sc = scenario.read("ff_step")
     sc.parameters.values["driver"]["variant"] = "robot"
     return run.run(sc, out, fmu_dir=fmu_dir, plots=False)
 
@@ -211,8 +211,8 @@ def test_every_instance_is_freed_on_every_path(capsys, tmp_path, fmu_dir):
 
 
 def test_a_failed_fmu_instance_does_not_corrupt_later_runs(capsys, tmp_path, fmu_dir):
-    """Freeing a pythonfmu instance whose Python code raised corrupted the heap (a crash in the
-    garbage collector a few runs later); such instances are now left alone."""
+    """A pythonfmu instance whose Python code raised is left alone, not freed: freeing it
+    corrupts the heap (a crash in the garbage collector a few runs later)."""
     import gc
     for i in range(3):
         assert _fmu_refuses_at_initialisation(fmu_dir, tmp_path / f"bad{i}")["status"] == "failed"
@@ -244,8 +244,8 @@ def test_bad_study_file_is_one_line(capsys, tmp_path, fmu_dir, command, text, fr
 
 def test_the_size_limits_give_way_to_allow_large_but_not_to_the_uncountable():
     from cosim.master import UserError
-    from cosim.nms.scenarios import scenario
-    sc = scenario.load("dlc_80")
+    from cosim.nms import scenarios as scenario
+    sc = scenario.read("dlc_80")
     scenario.apply_overrides(sc, ["scenario.duration=1e5"])
     with pytest.raises(UserError, match="run too large: 1e\\+08 macro steps"):
         scenario.set_numerics(sc)

@@ -4,15 +4,15 @@ import numpy as np
 import pytest
 
 from cosim.master import TimeSeries, UserError
-from cosim.nms.system import run
-from cosim.nms.scenarios import scenario
+from cosim.nms.system import build
+from cosim.nms import scenarios as scenario
 
 
 def execution(fmu_dir, sets=()):
-    sc = scenario.load("dlc_80")
+    sc = scenario.read("dlc_80")
     scenario.apply_overrides(sc, ["scenario.duration=3", *sets])
     series = TimeSeries()
-    ex, _, _ = run.prepare(sc, fmu_dir, observers=[series])
+    ex, _, _ = build.prepare(sc, fmu_dir, observers=[series])
     ex.initialize()
     return ex, series
 

@@ -23,7 +23,8 @@ import pytest
 
 from cosim import cli
 from cosim.nms.vehicles import identify
-from cosim.nms.system.run import RUN_FILES, file_digest
+from cosim.master.model_description import file_digest
+from cosim.nms.system.run import RUN_FILES
 from cosim.nms.vehicles.mapping import load_vehicle_swap
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

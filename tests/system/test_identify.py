@@ -24,7 +24,7 @@ import pytest
 from cosim import cli
 from cosim.master import read_results
 from cosim.nms.vehicles import identify
-from cosim.nms.system.run import file_digest
+from cosim.master.model_description import file_digest
 from cosim.nms.vehicles.mapping import load_vehicle_swap
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "c_vehicle"))
@@ -151,7 +151,7 @@ def _mapping(tmp_path, vehicles, kind, old, new, extra=""):
     text = text.split("\n[identified]")[0]
     assert old in text
     path = tmp_path / "vehicle.toml"
-    path.write_text(text.replace(old, new).replace(f"fmu = '", f"fmu = '{folder}/") + extra)
+    path.write_text(text.replace(old, new).replace("fmu = '", f"fmu = '{folder}/") + extra)
     return path
 
 

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim.nms.scenarios import scenario
+from cosim.nms import scenarios as scenario
 from cosim.nms.feel.analyses import PUBLISHED_RANGES
 from nms_models.parameter_sets import PARAMETER_SETS
 from nms_models.parameters import STEERING, VEHICLE
@@ -132,7 +132,7 @@ def test_steady_state_circle_understeer_gradient(sets, run_scenario):
 
 
 def test_parameter_sets_sit_under_the_files_values_and_the_sets():
-    sc = scenario.load("weave_100")                   # sets vehicle.vx itself
+    sc = scenario.read("weave_100")                   # sets vehicle.vx itself
     scenario.apply_overrides(sc, [TYPICAL, "steering.i_sw=18.0"])
     values = sc.parameters.values
     assert values["steering"]["e"] == 3.0 and values["steering"]["i_sw"] == 18.0
@@ -152,7 +152,7 @@ def test_unknown_choices_are_refused_with_a_suggestion(text, field, tmp_path):
     path = tmp_path / "s.toml"
     path.write_text(base.replace('analysis = "weave"', text))
     with pytest.raises(UserError) as err:
-        scenario.load(str(path))
+        scenario.read(str(path))
     assert err.value.field == field and "did you mean" in err.value.fix
 
 
@@ -166,7 +166,7 @@ def test_a_wrong_amplitude_target_is_refused(old, new, field, tmp_path):
     path = tmp_path / "s.toml"
     path.write_text(scenario.resolve("weave_100").read_text().replace(old, new))
     with pytest.raises(UserError) as err:
-        scenario.load(str(path))
+        scenario.read(str(path))
     assert err.value.field == field
 
 

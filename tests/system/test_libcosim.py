@@ -3,7 +3,6 @@ the SSP of `cosim export` and computes what `cosim run` computes."""
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from cosim import cli
@@ -32,8 +31,8 @@ print(json.dumps(out))
 
 
 def test_libcosim_runs_the_exported_ssp_to_cosim_runs_results(fmu_dir, tmp_path, capsys):
-    """Before, a C++ master needed LD_PRELOAD of a libpython; libcosim also hands the FMUs steps
-    computed from nanoseconds (jitter of 1e-16 s), which once made every step a step change."""
+    """A C++ master needs no LD_PRELOAD of a libpython; libcosim hands the FMUs steps computed
+    from nanoseconds (jitter of 1e-16 s), which must not count as step changes."""
     sets = ["--set", "scenario.duration=2"]
     assert cli.main(["export", "dlc_80", "--ssp", str(tmp_path / "dlc.ssp"), "--fmus", str(fmu_dir), *sets]) == 0
     assert cli.main(["run", "dlc_80", "--out", str(tmp_path / "run"), "--fmus", str(fmu_dir), "--no-plots",

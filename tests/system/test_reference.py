@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from cosim.nms.scenarios import scenario
+from cosim.nms import scenarios as scenario
 from cosim.nms.system.reference import MonolithicReference
 
 pytestmark = pytest.mark.slow
@@ -10,7 +10,7 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture(scope="module")
 def dlc_reference(fmu_dir):
-    sc = scenario.load("dlc_80")
+    sc = scenario.read("dlc_80")
     duration = sc.experiment.duration
     times = np.round(np.arange(0.0, duration + 1e-9, 1e-3), 9)
     return MonolithicReference(sc).run(duration, times)
@@ -52,7 +52,7 @@ def test_no_macro_step_ripple_in_the_hand_torque(run_scenario, dlc_reference):
 
 def test_smith_predictor_variant_matches_the_reference_at_1_ms(run_scenario):
     sets = ['driver.visual_delay="smith"']
-    sc = scenario.load("dlc_80")
+    sc = scenario.read("dlc_80")
     scenario.apply_overrides(sc, sets)
     _, data, _ = run_scenario("dlc_80", sets=tuple(sets))
     ref = MonolithicReference(sc).run(sc.experiment.duration, data["time"])
@@ -64,9 +64,9 @@ def test_smith_predictor_variant_matches_the_reference_at_1_ms(run_scenario):
 def run_with_steps(fmu_dir, steps):
     """dlc_80 on our master's exchange, the communication step changing as given; rows at
     every communication point: (t, Y, T_hand)."""
-    from cosim.nms.system import run
-    sc = scenario.load("dlc_80")
-    ex, _, _ = run.prepare(sc, fmu_dir)
+    from cosim.nms.system import build
+    sc = scenario.read("dlc_80")
+    ex, _, _ = build.prepare(sc, fmu_dir)
     ex.initialize()
     algorithm, vehicle, driver = ex.algorithm, ex.slaves["vehicle"], ex.slaves["driver"]
     vrs = ([vehicle.variables["Y"].valueReference], [driver.variables["T_hand"].valueReference])
@@ -84,7 +84,7 @@ def run_with_steps(fmu_dir, steps):
 def test_changing_communication_steps_keep_the_accuracy_of_the_steps_used(fmu_dir, run_scenario, dlc_reference):
     """A host that changes the step (1, 2 and 0.5 ms blocks, 0.2-0.4 s each) gets the error of
     steps of those sizes, checked against the reference at every communication point."""
-    duration = scenario.load("dlc_80").experiment.duration
+    duration = scenario.read("dlc_80").experiment.duration
     block = [1e-3] * 200 + [2e-3] * 200 + [0.5e-3] * 400
     steps = (block * int(np.ceil(duration / 0.8)))
     steps = steps[:int(np.searchsorted(np.cumsum(steps), duration - 1e-9)) + 1]

@@ -16,8 +16,8 @@ from cosim.master import TimeSeries, read_results
 from cosim.master import ssp as ssp_module
 from cosim.master.model_description import file_digest
 from cosim.master.ssp.common import NS, validate
-from cosim.nms.system import run as nms_run, wiring
-from cosim.nms.scenarios import scenario
+from cosim.nms.system import build as nms_build, wiring
+from cosim.nms import scenarios as scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "master"))
 from trivial_fmus import build as build_trivial  # noqa: E402
@@ -126,11 +126,11 @@ def fmpy_runner(ssp: Path, stop: float, step: float, out: Path, parameters: str 
 
 def cosim_run_every_step(fmu_dir, name, sets):
     """What cosim run computes, at every step and in full precision (run.prepare is its set-up)."""
-    sc = scenario.load(name)
+    sc = scenario.read(name)
     scenario.apply_overrides(sc, [f"scenario.duration={DURATION}", *sets])
     scenario.set_numerics(sc, output_interval=H)
     series = TimeSeries()
-    execution, _, _ = nms_run.prepare(sc, fmu_dir, observers=[series])
+    execution, _, _ = nms_build.prepare(sc, fmu_dir, observers=[series])
     assert execution.run(until=DURATION).status == "ok"
     return series.table()
 

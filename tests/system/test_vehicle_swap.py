@@ -18,7 +18,7 @@ import pytest
 from cosim import cli
 from cosim.master import read_results
 from cosim.nms.system import run
-from cosim.nms.scenarios import scenario
+from cosim.nms import scenarios as scenario
 from cosim.nms.vehicles.mapping import load_vehicle_swap
 from cosim.nms.system.wiring import VEHICLE_INPUTS, VEHICLE_OUTPUTS
 
@@ -80,7 +80,7 @@ def test_mapping_file_is_complete_and_exact(c_vehicle):
 def test_dlc_completes_with_a_c_vehicle_fmu(c_vehicle, fmu_dir, tmp_path_factory):
     _, _, toml = c_vehicle
     out_c = tmp_path_factory.mktemp("dlc_80_cbicycle")
-    summary = run.run(scenario.load("dlc_80"), out_c, fmu_dir=fmu_dir, vehicle_file=str(toml),
+    summary = run.run(scenario.read("dlc_80"), out_c, fmu_dir=fmu_dir, vehicle_file=str(toml),
                          plots=False)
     assert summary["status"] == "ok", summary.get("message")
     assert summary["metrics"]["limiter_clipped_samples"] == 0
@@ -95,7 +95,7 @@ def test_dlc_completes_with_a_c_vehicle_fmu(c_vehicle, fmu_dir, tmp_path_factory
 
     # the same scenario with our own pythonfmu bicycle
     out_ours = tmp_path_factory.mktemp("dlc_80_ours")
-    ours_summary = run.run(scenario.load("dlc_80"), out_ours, fmu_dir=fmu_dir, plots=False)
+    ours_summary = run.run(scenario.read("dlc_80"), out_ours, fmu_dir=fmu_dir, plots=False)
     assert ours_summary["status"] == "ok", ours_summary.get("message")
     ours = read_results(out_ours / "results.csv")
     np.testing.assert_array_equal(c["time"], ours["time"])

@@ -104,10 +104,11 @@ def test_the_wheel_lists_builds_and_runs_from_any_folder(installed):
     clone_fmus = tmp / "clone_fmus"
     from_clone = run([sys.executable, "build_fmus.py", "--out", clone_fmus], cwd=src)
     assert from_clone.returncode == 0, from_clone.stderr
-    tag = run([sys.executable, "-c", "import build_fmus; print(build_fmus.source_hash())"], cwd=src).stdout.strip()
+    package = run([sys.executable, "-c", "from cosim import resources; print(resources.fmu_package())"],
+                  cwd=src).stdout.strip()
     for name in ("DriverNMS.fmu", "SteeringSystem.fmu", "VehicleBicycle.fmu"):
         ours, theirs = fmu_members(fmu_dir / name), fmu_members(clone_fmus / name)
-        assert any(f"resources/_nmsfmu_{tag}/" in n for n in ours)
+        assert any(f"resources/{package}/" in n for n in ours)
         assert ours == theirs, name
 
     ran = cosim("run", "dlc_80", "--no-plots", "--set", "scenario.duration=1", "--output-interval", "0.05")

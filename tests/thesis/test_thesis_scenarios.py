@@ -5,7 +5,7 @@ Each test states the thesis' value beside ours; the numbers are in docs/results.
 import numpy as np
 import pytest
 
-from nms_models import parameters as P
+from nms_models import parameters
 from nms_models.internal_model import steering_vehicle
 
 pytestmark = pytest.mark.slow
@@ -45,7 +45,7 @@ def test_correction_torque_compensates_the_rack_force_within_4_s(run_scenario):
 
 def steering_with_vehicle():
     """Linear steering + bicycle (Table 2): input T_hand, states [th, w, x, v, vy, r]."""
-    sv = steering_vehicle(**{**P.values(P.STEERING), **P.values(P.VEHICLE)})
+    sv = steering_vehicle(**{**parameters.values(parameters.STEERING), **parameters.values(parameters.VEHICLE)})
     return sv.A, sv.B[:, 0]
 
 
@@ -55,13 +55,13 @@ def test_intrinsic_stiffness_holds_the_static_deflection(run_scenario, name):
     contact, about the fixed reference 0) balances 200 N on the rack against the steering
     + vehicle: the static solution of the linear system."""
     summary, data, _ = run_scenario(name)
-    drv = P.values(P.DRIVER)
+    drv = parameters.values(parameters.DRIVER)
     K_arm = 1.0 / (1.0 / drv["K_int_relax"] + 1.0 / drv["K_cont"])
     A, B_T = steering_with_vehicle()
     A = A.copy()
     A[:, 0] -= B_T * K_arm                      # T_hand = -K_arm th_sw
     B_F = np.zeros(6)
-    B_F[3] = -1.0 / P.STEERING["m_r"].value     # rack force input row
+    B_F[3] = -1.0 / parameters.STEERING["m_r"].value     # rack force input row
     x_ss = np.linalg.solve(A, -B_F * 200.0)
     assert summary["metrics"]["final_sw_angle_rad"] == pytest.approx(x_ss[0], rel=0.01)
 

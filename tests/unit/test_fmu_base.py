@@ -24,7 +24,7 @@ class Slave(ThinSlave):
 
 def test_a_step_computed_from_nanosecond_times_is_not_a_change_but_a_real_change_is():
     """libcosim passes t_k+1 - t_k: 1 ms give or take 1e-16 s. Taken for a change, every step
-    was discretised anew (the 7 s lane change took 135 s in libcosim, and 7 s once steps that differ by rounding count as one)."""
+    would be discretised anew (the 7 s lane change takes 7 s in libcosim, 135 s that way)."""
     slave = Slave(instance_name="x")
     slave.stepper = None
     times = np.arange(0, 2001) * 1_000_000 * 1e-9 + 1000.0

@@ -2,12 +2,12 @@
 import numpy as np
 import pytest
 
-from nms_models import parameters as P
+from nms_models import parameters
 from nms_models.driver import NMSDriver
 from nms_models.internal_model import arm_steering_vehicle, butterworth_denominator, full_inverse_model
 
-ARM = {k: P.DRIVER[k].value for k in ("J_arm", "K_cont", "B_cont", "f_act", "beta_act")}
-PLANT = {**P.values(P.STEERING), **P.values(P.VEHICLE)}
+ARM = {k: parameters.DRIVER[k].value for k in ("J_arm", "K_cont", "B_cont", "f_act", "beta_act")}
+PLANT = {**parameters.values(parameters.STEERING), **parameters.values(parameters.VEHICLE)}
 
 
 def butterworth(s, f_cut):
@@ -59,8 +59,8 @@ def test_moving_reference_is_the_expected_arm_angle():
 
 
 def test_original_variant_has_no_inverse_model():
-    p = {**P.values(P.DRIVER), **P.values(P.PREVIEW)}
-    internal = {k: PLANT[k] for k in P.INTERNAL_MODEL_COPY}
+    p = {**parameters.values(parameters.DRIVER), **parameters.values(parameters.PREVIEW)}
+    internal = {k: PLANT[k] for k in parameters.INTERNAL_MODEL_COPY}
     d = NMSDriver(p, internal, variant="original", desired_source="input")
     assert d.desired_path.n_states == 6                  # only the Erlang visual lag
     x = np.linalg.solve(d.desired_path.A, -d.desired_path.B[:, 0])

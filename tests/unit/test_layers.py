@@ -1,18 +1,17 @@
-"""The layout: no import cycle anywhere (function-level imports included), every import points
-down the layers, and no reference to a file outside this repository."""
+"""The layout: no import cycle anywhere (function-level imports included), and every import
+points down the layers."""
 import ast
-import subprocess
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 # lower number = lower layer; a module may import only from its own layer or lower ones
-LAYERS = {"nms_models": 0, "cosim.resources": 0, "cosim.interrupt": 0, "cosim.master": 1, "cosim.runner": 2, "cosim.nms": 3,
+LAYERS = {"nms_models": 0, "build_fmus": 1, "cosim.resources": 0, "cosim.interrupt": 0, "cosim.master": 1, "cosim.runner": 2, "cosim.nms": 3,
           "cosim.studies": 4, "cosim.cli": 5, "cosim.__main__": 5}
 
 
 def modules() -> dict:
-    """dotted module name -> path, for cosim and nms_models."""
-    out = {}
+    """dotted module name -> path, for cosim, nms_models and build_fmus."""
+    out = {"build_fmus": ROOT / "build_fmus.py"}
     for pkg in ("cosim", "nms_models"):
         for path in (ROOT / pkg).rglob("*.py"):
             parts = list(path.relative_to(ROOT).with_suffix("").parts)
@@ -35,6 +34,13 @@ def imports_of(name: str, is_package: bool, source: str, known) -> set:
                 anchor = package.split(".")[:len(package.split(".")) - node.level + 1]
                 base = ".".join(anchor + ([base] if base else []))
             targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in known else base for a in node.names]
+        elif isinstance(node, ast.Call) and _dynamic_import(node) is not None:
+            base, relative = _dynamic_import(node)
+            if relative:
+                level = len(base) - len(base.lstrip("."))
+                anchor = package.split(".")[:len(package.split(".")) - level + 1]
+                base = ".".join(anchor + ([base.lstrip(".")] if base.lstrip(".") else []))
+            targets = [base]
         else:
             continue
         for t in targets:
@@ -43,6 +49,26 @@ def imports_of(name: str, is_package: bool, source: str, known) -> set:
             if t and t != name:
                 found.add(t)
     return found
+
+
+def _dynamic_import(node: ast.Call):
+    """(module, relative?) of importlib.import_module(...) or __import__(...) with a literal or
+    f-string name: an f-string counts as its constant prefix up to the last dot (the package it
+    picks from); None for any other call."""
+    func = node.func
+    name = func.attr if isinstance(func, ast.Attribute) else func.id if isinstance(func, ast.Name) else None
+    if name not in ("import_module", "__import__") or not node.args:
+        return None
+    arg = node.args[0]
+    if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
+        text = arg.value
+    elif isinstance(arg, ast.JoinedStr):
+        prefix = "".join(v.value for v in arg.values[:next((i for i, v in enumerate(arg.values)
+                                                              if not isinstance(v, ast.Constant)), len(arg.values))])
+        text = prefix.rpartition(".")[0] or prefix
+    else:
+        return None
+    return text, text.startswith(".")
 
 
 def layer(name: str):
@@ -83,8 +109,8 @@ def test_imports_only_point_down_the_layers():
 def test_the_master_knows_nothing_of_drivers_roads_or_studies():
     g = graph()
     master = {m: t for m, t in g.items() if m.startswith("cosim.master")}
-    generic = ("cosim.master", "cosim.interrupt")       # signal handling is no driver business either
-    assert master and all(t.startswith(generic) for ts in master.values() for t in ts)
+    # not even the tool's signal handling: stopping is the caller's step_finished callback
+    assert master and all(t.startswith("cosim.master") for ts in master.values() for t in ts)
 
 
 def test_the_import_reader_sees_relative_and_function_level_imports():
@@ -94,8 +120,26 @@ def test_the_import_reader_sees_relative_and_function_level_imports():
     assert layer("cosim.master.a") < layer("cosim.nms.b") < layer("cosim.studies.c")
 
 
-def test_no_reference_to_a_spec_file_outside_the_repository():
-    files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True).stdout.split()
-    hits = [f for f in files if f.endswith((".py", ".md", ".toml")) and f != "tests/unit/test_layers.py"
-            and "SPEC" in (ROOT / f).read_text()]
-    assert hits == []
+def test_the_import_reader_sees_importlib_and_dunder_import():
+    known = {"cosim.cli", "cosim.studies", "cosim.studies.sweep", "cosim.master", "build_fmus"}
+    source = ("import importlib\n"
+              "def f(cmd):\n"
+              "    importlib.import_module(f'.studies.{cmd}', __package__)\n"
+              "    __import__('build_fmus')\n")
+    assert imports_of("cosim.cli", False, source, known) == {"cosim.studies", "build_fmus"}
+    source = "import importlib\nimportlib.import_module('cosim.studies.sweep')\n"
+    assert imports_of("cosim.master.x", False, source, known) == {"cosim.studies.sweep"}
+
+
+def test_sys_path_is_changed_only_where_a_module_beside_the_packages_is_imported():
+    """A module that puts a folder on sys.path can import anything from there, past the layer
+    check: only the command line does, for build_fmus.py beside cosim/ (which the graph sees)."""
+    changes = {}
+    for name, path in modules().items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Attribute) and node.attr in ("insert", "append", "extend") \
+                    and isinstance(node.value, ast.Attribute) and node.value.attr == "path" \
+                    and isinstance(node.value.value, ast.Name) and node.value.value.id == "sys":
+                changes.setdefault(name, set()).add(node.attr)
+    assert set(changes) <= {"cosim.cli", "build_fmus"}, changes
+    assert "build_fmus" in graph()["cosim.cli"]

@@ -56,11 +56,11 @@ def test_balance_scaling_is_lapack_gebal_as_in_scipy():
 
 
 def test_fmu_runtime_imports_no_scipy():
-    """scipy.linalg was most of an FMU's first instantiate; the FMUs' models now need numpy only."""
+    """The FMUs' models need numpy only: scipy.linalg would be most of an FMU's first instantiate."""
     code = ("import sys; from nms_models.driver import driver_from_parameters, DriverStepper; "
             "from nms_models.steering import steering_from_parameters, SteeringStepper; "
-            "from nms_models.vehicle import BicycleVehicle, VehicleStepper; from nms_models import parameters as P; "
-            "DriverStepper(driver_from_parameters({}), 1e-3); SteeringStepper(steering_from_parameters(P.values(P.STEERING)), 1e-3); "
+            "from nms_models.vehicle import BicycleVehicle, VehicleStepper; from nms_models import parameters; "
+            "DriverStepper(driver_from_parameters({}), 1e-3); SteeringStepper(steering_from_parameters(parameters.values(parameters.STEERING)), 1e-3); "
             "VehicleStepper(BicycleVehicle.from_parameters({'tyre_model': 'pacejka'}), 1e-3); "
             "print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout

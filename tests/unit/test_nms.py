@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from nms_models import parameters as P
+from nms_models import parameters
 from nms_models.nms import arm_system, scaled, torque_limiter
 
-DRV = P.values(P.DRIVER)
+DRV = parameters.values(parameters.DRIVER)
 ARM = {k: DRV[k] for k in ("J_arm", "K_cont", "B_cont", "f_act", "beta_act")}
 
 

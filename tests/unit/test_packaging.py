@@ -34,10 +34,10 @@ def test_in_the_clone_every_lookup_is_the_clone():
         (ROOT / "scenarios", ROOT / "sweeps", ROOT / "optimizations", ROOT / "fmus_src")
     assert resources.NMS_MODELS == ROOT / "nms_models"
     import build_fmus
-    from cosim.nms.scenarios import scenario
+    from cosim.nms.scenarios import listing as scenario
     from cosim.studies import runs
     assert (build_fmus.CORE, build_fmus.SRC) == (ROOT / "nms_models", ROOT / "fmus_src")
-    assert scenario.SCENARIO_DIR == ROOT / "scenarios" and runs.CODE[2] == ROOT / "nms_models"
+    assert scenario.SCENARIO_DIR == ROOT / "scenarios" and runs.CODE[-1] == ROOT / "nms_models"
 
 
 def test_default_folders_clone_then_environment(monkeypatch):
@@ -86,12 +86,12 @@ def test_shipped_files_are_found_by_name_or_folder_path_from_any_folder(monkeypa
 
 def test_missing_fmus_in_the_default_folder_name_it_and_the_build(monkeypatch, tmp_path):
     from cosim.master import UserError
-    from cosim.nms.system import run
-    monkeypatch.setattr(run, "DEFAULT_FMU_DIR", tmp_path)
+    from cosim.nms.system import build
+    monkeypatch.setattr(build, "DEFAULT_FMU_DIR", tmp_path)
     with pytest.raises(UserError) as err:
-        run.check_built(tmp_path)
+        build.check_built(tmp_path)
     text = str(err.value)
     assert str(tmp_path) in text and "default FMU folder" in text and resources.FMU_DIR_ENV in text
     assert "fix: run 'cosim build'" in text and "--out" not in text
     with pytest.raises(UserError, match=r"cosim build --out .*elsewhere"):
-        run.check_built(tmp_path / "elsewhere")
+        build.check_built(tmp_path / "elsewhere")

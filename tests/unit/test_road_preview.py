@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from nms_models import parameters as P
+from nms_models import parameters
 from nms_models.preview import PreviewController
 from nms_models.road import Road, from_csv, iso3888_1, straight
 from nms_models.vehicle import BicycleVehicle
@@ -58,7 +58,7 @@ def test_csv_road_round_trip(tmp_path):
 
 
 def test_preview_predicts_straight_motion_and_steers_towards_the_road():
-    veh = BicycleVehicle(**P.values(P.VEHICLE))
+    veh = BicycleVehicle(**parameters.values(parameters.VEHICLE))
     road = Road([0.0, 1000.0], [2.0, 2.0])       # road 2 m to the left
     pc = PreviewController(veh, 14.7, 0.2, 1.6, 13.0, road)
     X, Y, psi = pc.predicted_pose(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -68,7 +68,7 @@ def test_preview_predicts_straight_motion_and_steers_towards_the_road():
 
 def test_preview_prediction_matches_the_linear_bicycle_for_a_held_steering_angle():
     from scipy.integrate import solve_ivp
-    veh = BicycleVehicle(**P.values(P.VEHICLE))
+    veh = BicycleVehicle(**parameters.values(parameters.VEHICLE))
     pc = PreviewController(veh, 14.7, 0.2, 1.6, 13.0, Road([0.0, 1.0], [0.0, 0.0]))
     A, B, _ = veh.lateral_matrices()
     delta = 0.5 / 14.7

@@ -2,13 +2,13 @@
 import numpy as np
 import pytest
 
-from nms_models import parameters as P
+from nms_models import parameters
 from nms_models.internal_model import arm_steering_vehicle, steering_vehicle
 from nms_models.steering import SteeringStepper, steering_system
 
-STEER = P.values(P.STEERING)
-VEH = P.values(P.VEHICLE)
-ARM = {k: P.DRIVER[k].value for k in ("J_arm", "K_cont", "B_cont", "f_act", "beta_act")}
+STEER = parameters.values(parameters.STEERING)
+VEH = parameters.values(parameters.VEHICLE)
+ARM = {k: parameters.DRIVER[k].value for k in ("J_arm", "K_cont", "B_cont", "f_act", "beta_act")}
 
 
 def steering_with_vehicle(K_assist=0.0):

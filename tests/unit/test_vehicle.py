@@ -4,11 +4,11 @@ import math
 import numpy as np
 import pytest
 
-from nms_models import parameters as P
+from nms_models import parameters
 from nms_models.tyres import pacejka_lateral_force
 from nms_models.vehicle import BicycleVehicle, VehicleStepper
 
-VEH = P.values(P.VEHICLE)
+VEH = parameters.values(parameters.VEHICLE)
 
 
 @pytest.mark.parametrize("C_r", [58000.0, 60000.0, 120000.0])   # oversteer, neutral, understeer

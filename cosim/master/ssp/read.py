@@ -40,7 +40,8 @@ from .common import FMU_TYPE, NS, PARAMETER_SET_TYPE, SETS, SSD_NAME, SSV_TYPES,
 
 
 @dataclass
-class Experiment:
+class DefaultExperiment:
+    """The SSD's DefaultExperiment, with the step and output interval of our annotation."""
     start_time: float | None = None
     stop_time: float | None = None
     step: float | None = None
@@ -52,7 +53,7 @@ class SspModel:
     file: Path
     name: str
     system: SystemStructure
-    experiment: Experiment
+    experiment: DefaultExperiment
     ignored_connections: list = field(default_factory=list)   # to or from the system's own connectors
 
 
@@ -313,8 +314,8 @@ def _apply_bindings(system_el, components, models, instances, root_dir, where):
                 bind(owner, full[len(owner) + 1:], p, fieldname)
 
 
-def _experiment(root, where) -> Experiment:
-    ex = Experiment()
+def _experiment(root, where) -> DefaultExperiment:
+    ex = DefaultExperiment()
     de = root.find("ssd:DefaultExperiment", NS)
     if de is None:
         return ex

@@ -1,7 +1,7 @@
 """Steering feel: the analysis of the ISO steering tests as pure functions on recorded signals.
 
 Signals are numpy arrays in SI units: t [s], sw steering-wheel angle [rad], T hand torque at the
-wheel [Nm], ay lateral acceleration [m/s2], r yaw rate [rad/s]; g = G = 9.80665 m/s2. Every
+wheel [Nm], ay lateral acceleration [m/s2], r yaw rate [rad/s]; g = G, standard gravity. Every
 function returns plain floats, ints, lists, dicts or None (JSON-able).
 
 weave(t, sw, T, ay, frequency, cycles=3, window=0.05)           ISO 13674-1, weave test
@@ -86,7 +86,8 @@ import math
 
 import numpy as np
 
-G = 9.80665                     # m/s2 per g (standard gravity)
+from nms_models.vehicle import STANDARD_GRAVITY as G
+
 STEADY_WINDOW_S = 1.0           # s, the step's steady state: the mean over the record's last second
 SETTLED_BAND = 0.02             # within 2 % of the step's change: settled
 RESPONSE_LEVEL = 0.9            # ISO 7401 response time: to 90 % of the steady value

@@ -3,11 +3,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from nms_models import parameters as P
+from nms_models import parameters
+from nms_models.vehicle import STANDARD_GRAVITY as G     # ay in g: max_abs_ay_g, the plots
 
 from .cones import cone_positions, cone_strikes
 
-G = 9.81
+COSTS = ("P", "MW", "PW", "TOT")        # the costs normalised() gives, in the thesis' order
 
 
 def cocontraction_time_factor(T_hand: np.ndarray) -> float:
@@ -24,8 +25,8 @@ def body_of(driver_values: dict | None) -> tuple[float, float]:
     """(length, width) of the vehicle body: the driver's vehicle_length and vehicle_width the
     run used (its parameter values), Table defaults for what they lack."""
     v = driver_values or {}
-    return (float(v.get("vehicle_length", P.PREVIEW["vehicle_length"].value)),
-            float(v.get("vehicle_width", P.PREVIEW["vehicle_width"].value)))
+    return (float(v.get("vehicle_length", parameters.PREVIEW["vehicle_length"].value)),
+            float(v.get("vehicle_width", parameters.PREVIEW["vehicle_width"].value)))
 
 
 def strikes(data: dict, cones, driver_values: dict | None = None):

@@ -27,6 +27,10 @@ def _save(fig, path):
     plt.close(fig)
 
 
+RUN_PLOTS = {"path": "path.png", "steering_angle": "steering_angle.png", "torques": "torques.png",
+             "steering_feel": "steering_feel.png", "lateral_acceleration": "lateral_acceleration.png"}
+
+
 def plot_run(data: dict, road, cones, title: str, out: Path, driver_values=None) -> list[Path]:
     plt = pyplot()
     t = data["time"]
@@ -50,14 +54,14 @@ def plot_run(data: dict, road, cones, title: str, out: Path, driver_values=None)
     ax.set_xlim(min(X.min(), 0), X.max())
     ax.set(xlabel="X [m]", ylabel="Y [m]", title=f"{title}: path{verdict}")
     ax.legend(loc="best"); ax.grid(alpha=.3)
-    files.append(out / "path.png"); _save(fig, files[-1])
+    files.append(out / RUN_PLOTS["path"]); _save(fig, files[-1])
 
     fig, ax = plt.subplots(figsize=(9, 3.6))
     ax.plot(t, data["driver.sw_angle_desired"], "m-", label="desired (after visual lag)")
     ax.plot(t, data["steering.sw_angle"], "b--", label="actual")
     ax.set(xlabel="time [s]", ylabel="steering-wheel angle [rad]", title=f"{title}: steering angle")
     ax.legend(loc="best"); ax.grid(alpha=.3)
-    files.append(out / "steering_angle.png"); _save(fig, files[-1])
+    files.append(out / RUN_PLOTS["steering_angle"]); _save(fig, files[-1])
 
     fig, ax = plt.subplots(figsize=(9, 4))
     for col, label in (("driver.T_hand", "T_hand"), ("driver.T_brain", "T_brain (limited)"),
@@ -66,20 +70,20 @@ def plot_run(data: dict, road, cones, title: str, out: Path, driver_values=None)
         ax.plot(t, data[col], label=label)
     ax.set(xlabel="time [s]", ylabel="torque [N m]", title=f"{title}: driver torques")
     ax.legend(loc="best", ncol=3, fontsize=8); ax.grid(alpha=.3)
-    files.append(out / "torques.png"); _save(fig, files[-1])
+    files.append(out / RUN_PLOTS["torques"]); _save(fig, files[-1])
 
     fig, ax = plt.subplots(figsize=(5.5, 4.5))          # thesis Fig. 16: the steering feel
     ax.plot(data["steering.sw_angle"], data["driver.T_hand"], "b-", lw=1)
     ax.set(xlabel="steering-wheel angle [rad]", ylabel="hand torque [N m]",
            title=f"{title}: torque vs angle")
     ax.grid(alpha=.3)
-    files.append(out / "steering_feel.png"); _save(fig, files[-1])
+    files.append(out / RUN_PLOTS["steering_feel"]); _save(fig, files[-1])
 
     fig, ax = plt.subplots(figsize=(9, 3.6))
     ax.plot(t, data["vehicle.ay"] / G, "g-")
     ax.set(xlabel="time [s]", ylabel="a_y [g]", title=f"{title}: lateral acceleration")
     ax.grid(alpha=.3)
-    files.append(out / "lateral_acceleration.png"); _save(fig, files[-1])
+    files.append(out / RUN_PLOTS["lateral_acceleration"]); _save(fig, files[-1])
     return files
 
 
@@ -87,6 +91,7 @@ def plot_run(data: dict, road, cones, title: str, out: Path, driver_values=None)
 
 FEEL_FILES = {"weave": "weave_loops.png", "step_steer": "step_response.png", "frequency_response": "bode.png",
               "steady_state_circle": "circle.png"}
+PLOT_FILES = (*RUN_PLOTS.values(), *FEEL_FILES.values())     # every plot a run may write
 
 
 def plot_feel(data: dict, analysis: str, metrics: dict, title: str, out: Path, window: float | None = None) -> Path:

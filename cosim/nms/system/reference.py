@@ -18,7 +18,7 @@ from nms_models.steering import steering_from_parameters
 from nms_models.vehicle import BicycleVehicle
 
 from . import wiring
-from ..scenarios.scenario import Scenario
+from ..scenarios import Scenario
 
 
 class _History:
@@ -52,12 +52,12 @@ class MonolithicReference:
         n_p = d.perception.n_states if d.perception is not None else 0
         # state layout: vehicle 5 | steering 4 | desired path n_d | arm 4 | correction integral 1
         #               | Smith perception n_p
-        self.iv, self.is_ = slice(0, 5), slice(5, 9)
-        self.id_ = slice(9, 9 + self.n_d)
-        self.ia = slice(9 + self.n_d, 13 + self.n_d)
-        self.ii = 13 + self.n_d
-        self.ip = slice(self.ii + 1, self.ii + 1 + n_p)
-        self.n = self.ii + 1 + n_p
+        self.vehicle_states, self.steering_states = slice(0, 5), slice(5, 9)
+        self.desired_states = slice(9, 9 + self.n_d)
+        self.arm_states = slice(9 + self.n_d, 13 + self.n_d)
+        self.correction_integral = 13 + self.n_d
+        self.perception_states = slice(self.correction_integral + 1, self.correction_integral + 1 + n_p)
+        self.n = self.correction_integral + 1 + n_p
         p = d.p
         delays = [p["tau_spin"], p["tau_corr"]] + ([p["tau_gto"]] if d.K_gto else []) + \
                  ([p["tau_visual"]] if d.visual_delay == "transport" else [])
@@ -84,20 +84,20 @@ class MonolithicReference:
             t, x = t - d.p["tau_visual"], self.history(t - d.p["tau_visual"])
             if t < 0.0:
                 x = self.history.x0
-        xv, xs = x[self.iv], x[self.is_]
-        perceived = d.perception.C @ x[self.ip] if d.perception is not None else None
+        xv, xs = x[self.vehicle_states], x[self.steering_states]
+        perceived = d.perception.C @ x[self.perception_states] if d.perception is not None else None
         return d.desired_sw_angle(xv[2], xv[3], xv[4], xv[0], xv[1], xs[0], perceived)
 
     def _desired_outputs(self, t, x):
         dp = self.driver.desired_path
         p = self._desired_input(t, x)
-        return dp.C @ x[self.id_] + dp.D[:, 0] * p, p
+        return dp.C @ x[self.desired_states] + dp.D[:, 0] * p, p
 
     def _expected(self, x):
         """Moving reference and expected wheel angle/rate [th_ref, w_ref, th_sw_exp, w_sw_exp]
         of a (delayed) state, without re-evaluating the preview when they do not feed through."""
         dp = self.driver.desired_path
-        y = dp.C[2:6] @ x[self.id_]
+        y = dp.C[2:6] @ x[self.desired_states]
         if self._feedthrough:
             y = y + dp.D[2:6, 0] * self._desired_input(0.0, x)
         return y
@@ -106,22 +106,22 @@ class MonolithicReference:
         """Everything the derivatives need, and the recorded outputs, at time t."""
         d = self.driver
         yd, p = self._desired_outputs(t, x)
-        xs, xa = x[self.is_], x[self.ia]
+        xs, xa = x[self.steering_states], x[self.arm_states]
         th_sw, w_sw = xs[0], xs[1]
         x_tau = self.history(t - d.p["tau_spin"])
         ref_tau = self._expected(x_tau)
-        xa_tau = x_tau[self.ia]
+        xa_tau = x_tau[self.arm_states]
         reflex = d.spindle_torque(xa_tau[2] - ref_tau[0], xa_tau[3] - ref_tau[1])
         if d.K_gto:
-            reflex += d.gto_torque(self.history(t - d.p["tau_gto"])[self.ia][0])
+            reflex += d.gto_torque(self.history(t - d.p["tau_gto"])[self.arm_states][0])
         tc = t - d.p["tau_corr"]
         if tc > 0:
             x_c = self.history(tc)
             exp_c = self._expected(x_c)
-            e_c, e_rate = exp_c[2] - x_c[self.is_][0], exp_c[3] - x_c[self.is_][1]
+            e_c, e_rate = exp_c[2] - x_c[self.steering_states][0], exp_c[3] - x_c[self.steering_states][1]
         else:
             e_c = e_rate = 0.0
-        T_corr = d.correction_torque(e_c, e_rate, x[self.ii])
+        T_corr = d.correction_torque(e_c, e_rate, x[self.correction_integral])
         T_brain = d.brain_command(yd[1], T_corr)
         u_arm = np.array([T_brain + reflex, th_sw, w_sw, yd[2], yd[3]])
         if d.variant == "angle_servo":
@@ -132,25 +132,27 @@ class MonolithicReference:
             T_hand = ya[0]
         delta = self.steering.C[2] @ xs
         F_body = self.inputs["vehicle.F_dist_front"](t)
-        Fyf, _, ay = self.vehicle.outputs(x[self.iv], delta, F_body)
+        Fyf, _, ay = self.vehicle.outputs(x[self.vehicle_states], delta, F_body)
         return dict(p=p, yd=yd, u_arm=u_arm, ya=ya, T_hand=T_hand, T_brain=T_brain, reflex=reflex,
                     T_corr=T_corr, e_c=e_c, delta=delta, F_body=F_body, Fyf=Fyf, ay=ay)
 
     def derivatives(self, t, x):
         s = self.signals(t, x)
         dx = np.empty(self.n)
-        dx[self.iv] = self.vehicle.derivatives(x[self.iv], s["delta"], s["F_body"])
+        dx[self.vehicle_states] = self.vehicle.derivatives(x[self.vehicle_states], s["delta"], s["F_body"])
         u_s = np.array([s["T_hand"], s["Fyf"], self.inputs["steering.F_rack_dist"](t)])
-        dx[self.is_] = self.steering.A @ x[self.is_] + self.steering.B @ u_s
+        dx[self.steering_states] = self.steering.A @ x[self.steering_states] + self.steering.B @ u_s
         dp = self.driver.desired_path
-        dx[self.id_] = dp.A @ x[self.id_] + dp.B[:, 0] * s["p"]
+        dx[self.desired_states] = dp.A @ x[self.desired_states] + dp.B[:, 0] * s["p"]
         arm = self.driver.arm
-        dx[self.ia] = arm.A @ x[self.ia] + arm.B @ s["u_arm"] if self.driver.variant != "angle_servo" else 0.0
-        dx[self.ii] = s["e_c"]
+        dx[self.arm_states] = (arm.A @ x[self.arm_states] + arm.B @ s["u_arm"]) if self.driver.variant != "angle_servo" \
+            else 0.0
+        dx[self.correction_integral] = s["e_c"]
         if self.driver.perception is not None:
-            xv = x[self.iv]
-            pose = np.array([xv[2], xv[3], xv[4], xv[0], xv[1], x[self.is_][0]])
-            dx[self.ip] = self.driver.perception.A @ x[self.ip] + self.driver.perception.B @ pose
+            xv = x[self.vehicle_states]
+            pose = np.array([xv[2], xv[3], xv[4], xv[0], xv[1], x[self.steering_states][0]])
+            perception = self.driver.perception
+            dx[self.perception_states] = perception.A @ x[self.perception_states] + perception.B @ pose
         return dx
 
     # -- the run --------------------------------------------------------------------------------
@@ -173,10 +175,10 @@ class MonolithicReference:
         for t in times:
             x = self.history(t)
             s = self.signals(t, x)
-            xv = x[self.iv]
+            xv = x[self.vehicle_states]
             for key, value in (("vehicle.X", xv[2]), ("vehicle.Y", xv[3]), ("vehicle.psi", xv[4]),
                                ("vehicle.ay", s["ay"]), ("driver.T_hand", s["T_hand"]),
                                ("driver.T_brain", s["T_brain"]), ("driver.sw_angle_desired", s["yd"][0]),
-                               ("steering.sw_angle", x[self.is_][0])):
+                               ("steering.sw_angle", x[self.steering_states][0])):
                 rows[key].append(float(value))
         return {"time": np.asarray(times, float), **{k: np.asarray(v) for k, v in rows.items()}}

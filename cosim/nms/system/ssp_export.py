@@ -13,20 +13,20 @@ from __future__ import annotations
 from pathlib import Path
 
 from nms_models.driver import CHOICES
+from nms_models.parameters import ENUM_SUFFIX
+from nms_models.road import NAMED_ROADS
 from nms_models.vehicle import TYRE_MODELS
 
 from ...master import UserError
 from ...master.model_description import ModelDescription
 from ...master.ssp import write_ssp
 from ...runner.outputs import usable_folder
-from . import run as nms_run
-from ..scenarios.scenario import Scenario
+from . import build
+from ..scenarios import Scenario
 
-ENUM_SUFFIX = "_enum"
-ROADS = ("iso3888_1", "straight")
 # The codes of the FMUs' <name>_enum parameters (0 = as the String says), used when the model
 # description gives no enumeration items to read them from.
-CODES = {**{name: allowed for name, (_, allowed, _) in CHOICES.items() if allowed}, "road": ROADS,
+CODES = {**{name: allowed for name, (_, allowed, _) in CHOICES.items() if allowed}, "road": NAMED_ROADS,
          "tyre_model": TYRE_MODELS}
 
 
@@ -44,20 +44,21 @@ def enum_codes(slave: ModelDescription, name: str) -> dict:
     return {value: i for i, value in enumerate(CODES.get(name, ()), 1)}
 
 
-def export(sc: Scenario, ssp: Path, fmu_dir: Path = nms_run.DEFAULT_FMU_DIR) -> dict:
+def export(sc: Scenario, ssp: Path, fmu_dir: Path = build.DEFAULT_FMU_DIR) -> dict:
     where = str(sc.file)
     if sc.experiment.inputs:
         first = sc.experiment.inputs[0]
         raise UserError(where, "input[0]", f"a {first['shape']} on {first['target']}: SSP 1.0 has no time "
                         "functions, so [[input]] manipulators cannot go into an SSP",
                         "export a scenario without [[input]] (e.g. dlc_80), or run this one with cosim run")
-    system, _ = nms_run.build_system(sc, Path(fmu_dir))
+    system, _ = build.build_system(sc, Path(fmu_dir))
     road = system.instances["driver"].start_values.get("road")
-    if road is not None and road not in ROADS:
+    if road is not None and road not in NAMED_ROADS:
+        named = " or ".join(f'"{r}"' for r in NAMED_ROADS)
         raise UserError(where, "scenario.road", f"the CSV road {road} cannot travel in an SSP: DriverNMS opens "
                         "the path as given (relative to the working directory of the process that simulates), "
                         "and no SSP runner tells it where it unpacked the archive's resources/",
-                        "export with road = \"iso3888_1\" or \"straight\", or run the CSV road with cosim run")
+                        f"export with road = {named}, or run the CSV road with cosim run")
     twins = 0
     for name, inst in system.instances.items():
         slave = ModelDescription.read(inst.fmu, inst.where, f"{name}.fmu")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from nms_models import parameters as P
+from nms_models.parameters import INTERNAL_MODEL_COPY, STEERING
 from nms_models.driver import driver_road
 
 from ...master import Connection
@@ -52,7 +52,7 @@ def start_values(parameters: dict, internal_model_copy: str, road: str) -> dict:
     if internal_model_copy == "adapted":
         for inst in ("vehicle", "steering"):
             for key, value in values[inst].items():
-                if key in P.INTERNAL_MODEL_COPY:
+                if key in INTERNAL_MODEL_COPY:
                     values["driver"].setdefault(f"im_{key}", value)
     return values
 
@@ -60,7 +60,7 @@ def start_values(parameters: dict, internal_model_copy: str, road: str) -> dict:
 def route_inputs(inputs: list, steering_values: dict) -> list:
     """(instance, port, signal, gain) for each experiment input. The front-axle force (D4)
     reaches the rack as F / e ('rack'), the body at the front axle ('body'), or both."""
-    e = float(steering_values.get("e", P.STEERING["e"].value))
+    e = float(steering_values.get("e", STEERING["e"].value))
     routes = []
     for spec in inputs:
         signal = make_shape(spec["shape"], spec["fields"])

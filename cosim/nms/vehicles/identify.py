@@ -23,14 +23,14 @@ var(y), per output over the sine sweep, the band in which the driver steers. The
 internal model then believes im_vx (measured), im_m, ... (fitted).
 
 Results are cached by the swap's key (FMU bytes, mapping, start values, axes, known values)
-and this code, in the run cache's folder identified/.
+and this code, in the folder the caller gives, by default identified/ in the run cache's folder.
 """
 from __future__ import annotations
 
-import datetime
 import hashlib
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +38,7 @@ import numpy as np
 from nms_models import vehicle as vehicle_model
 from nms_models.lti import smooth_transition
 from nms_models.parameters import VEHICLE
-from nms_models.vehicle import BicycleVehicle
+from nms_models.vehicle import STANDARD_GRAVITY, BicycleVehicle
 
 from ... import interrupt, resources
 from ...master import FixedStepAlgorithm, Manipulator, StopRun, SystemStructure, TimeSeries, UserError
@@ -64,19 +64,34 @@ BLAME = {frozenset({"psi_rate_over_yaw_rate", "ay_over_vx_yaw_rate"}): "yaw_rate
          frozenset({"psi_rate_over_yaw_rate"}): "psi", frozenset({"ay_over_vx_yaw_rate"}): "ay",
          frozenset({"Y_rate_over_kinematics"}): "Y"}
 UNIT_HINTS = {"yaw_rate": "rad/s: 0.0174533 if the FMU gives deg/s", "psi": "rad: 0.0174533 if the FMU gives deg",
-              "ay": "m/s2: 9.80665 if the FMU gives g", "Y": "m: 0.001 if the FMU gives mm; Y and vy in the same axes"}                # Fy_front against the fitted bicycle's front force
+              "ay": f"m/s2: {STANDARD_GRAVITY:g} if the FMU gives g",
+              "Y": "m: 0.001 if the FMU gives mm; Y and vy in the same axes"}
 HOLDS = {"linear": "foh", "zero": "zoh"}     # the FMU's input between communication points
 CODE_ID = hashlib.sha256(Path(__file__).read_bytes() + Path(vehicle_model.__file__).read_bytes()).hexdigest()[:12]
 
 
 def cache_dir() -> Path:
+    """The identification cache's default folder: identified/ in the run cache's."""
     return resources.default_cache_dir() / "identified"
 
 
-def equivalent_bicycle(swap: VehicleSwap, fmu_sha256: str, use_cache: bool = True) -> dict:
-    """The identification of a swapped vehicle, from the cache or computed (and cached)."""
-    key = f"{swap.key(fmu_sha256)}-{CODE_ID}"
-    path = cache_dir() / f"{key}.json"
+def _cache_entry(key: str, cache: Path | None) -> Path:
+    """The cache file of a swap's key, in the folder `cache` (default: cache_dir())."""
+    return Path(cache if cache is not None else cache_dir()) / f"{key}-{CODE_ID}.json"
+
+
+def _store(path: Path, result: dict):
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_json(path, result)
+    except OSError:
+        pass                                     # an unwritable cache costs time, not results
+
+
+def equivalent_bicycle(swap: VehicleSwap, fmu_sha256: str, use_cache: bool = True, cache: Path | None = None) -> dict:
+    """The identification of a swapped vehicle, from the cache or computed (and cached), in
+    the folder `cache` (default: cache_dir())."""
+    path = _cache_entry(swap.key(fmu_sha256), cache)
     if use_cache and path.is_file():
         try:
             hit = json.loads(path.read_text())
@@ -86,11 +101,7 @@ def equivalent_bicycle(swap: VehicleSwap, fmu_sha256: str, use_cache: bool = Tru
             pass                                 # a broken entry is computed anew
     result = identify(swap)
     result["key"] = swap.key(fmu_sha256)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        write_json(path, result)
-    except OSError:
-        pass                                     # an unwritable cache costs time, not results
+    _store(path, result)
     return {**result, "source": "identified"}
 
 
@@ -271,9 +282,23 @@ def identify(swap: VehicleSwap) -> dict:
 
 # -- cosim identify --------------------------------------------------------------------------
 
-def identify_command(vehicle_file: str, speed: float | None = None, write: bool = True) -> int:
-    """Identify, print the equivalent bicycle and its fit, and (for the file's own parameters)
-    write them into the file's [identified] table, which `cosim run --vehicle` then uses."""
+@dataclass
+class Identification:
+    """What `cosim identify` found of a --vehicle file: the swap, its FMU's model description,
+    the FMU's sha256 and the identification (equivalent_bicycle's result)."""
+    swap: VehicleSwap
+    slave: ModelDescription
+    fmu_sha256: str
+    result: dict
+
+    def poor_fit(self) -> list[str]:
+        """The outputs the bicycle accounts for less than MIN_VAF of."""
+        return [k for k, v in self.result["vaf"].items() if v < MIN_VAF]
+
+
+def identify_file(vehicle_file: str, speed: float | None = None, cache: Path | None = None) -> Identification:
+    """Check and identify the vehicle of a --vehicle file, at `speed` (its speed parameter set)
+    or the file's own; the result is cached (in `cache`, default cache_dir()) for the runs."""
     swap = load_vehicle_swap(vehicle_file)
     slave = ModelDescription.read(swap.instance.fmu, swap.where, "vehicle.fmu")
     if speed is not None:
@@ -293,24 +318,8 @@ def identify_command(vehicle_file: str, speed: float | None = None, write: bool 
     if speed is not None and abs(result["speed"] - speed) > 0.01 * speed:
         raise UserError(swap.where, "vehicle.speed_parameter", f"the FMU drove at {result['speed']:.4g} m/s with "
                         f"{swap.speed_parameter} = {speed:g}", "name the parameter that sets the forward speed in m/s")
-    path = cache_dir() / f"{result['key']}-{CODE_ID}.json"
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        write_json(path, result)
-    except OSError:
-        pass
-    print(report(swap, slave, result))
-    poor = [k for k, v in result["vaf"].items() if v < MIN_VAF]
-    if poor:
-        print(f"cosim: warning: the bicycle accounts for less than {MIN_VAF:.0%} of {', '.join(poor)}: "
-              f"cosim run will not let the driver believe it; give [driver] im_* in {swap.where} instead")
-    if write and speed is None:
-        write_identified(swap, result, sha, datetime.date.today().isoformat())
-        print(f"-> [identified] of {swap.where}")
-    elif write:
-        print(f"(identified at --speed {speed:g}: cached for runs with --set vehicle.{swap.speed_parameter}={speed:g}; "
-              f"[identified] of {swap.where} keeps the file's own speed)")
-    return 0
+    _store(_cache_entry(result["key"], cache), result)
+    return Identification(swap, slave, sha, result)
 
 
 def report(swap: VehicleSwap, slave, result: dict) -> str:

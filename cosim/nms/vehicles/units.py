@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import math
 
+from nms_models.vehicle import STANDARD_GRAVITY
+
 from ...master import UserError
 from ..system import wiring
 
@@ -30,13 +32,13 @@ def _dim(*parts):
 DIMENSIONS = {"m": _dim((_M, 1)), "rad": _dim((_RAD, 1)), "N": _dim((_N, 1)), "m/s": _dim((_M, 1), (_S, -1)),
               "m/s2": _dim((_M, 1), (_S, -2)), "rad/s": _dim((_RAD, 1), (_S, -1))}
 DEG = math.pi / 180.0
-G = 9.80665
 KNOWN_UNITS = {
     "m": ("m", 1.0), "mm": ("m", 1e-3), "cm": ("m", 1e-2), "km": ("m", 1e3),
     "rad": ("rad", 1.0), "deg": ("rad", DEG), "°": ("rad", DEG), "mrad": ("rad", 1e-3),
     "N": ("N", 1.0), "kN": ("N", 1e3),
     "m/s": ("m/s", 1.0), "km/h": ("m/s", 1 / 3.6), "mm/s": ("m/s", 1e-3),
-    "m/s2": ("m/s2", 1.0), "m/s^2": ("m/s2", 1.0), "m/s²": ("m/s2", 1.0), "g": ("m/s2", G), "g_n": ("m/s2", G),
+    "m/s2": ("m/s2", 1.0), "m/s^2": ("m/s2", 1.0), "m/s²": ("m/s2", 1.0), "g": ("m/s2", STANDARD_GRAVITY),
+    "g_n": ("m/s2", STANDARD_GRAVITY),
     "rad/s": ("rad/s", 1.0), "deg/s": ("rad/s", DEG),
 }
 FACTOR_TOLERANCE = 1e-3          # relative: 57.3 for 180/pi passes, 1 for 57.3 does not

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nms_models import parameters as P
+from nms_models import parameters
 from nms_models.internal_model import INTERNAL_MODELS, arm_steering_vehicle, make_internal_model
 from nms_models.tyres import pacejka_lateral_force
 
@@ -27,7 +27,7 @@ FIGURE_RUNS = {
 def tyre_figure(out: Path) -> Path:
     """Thesis Fig. 24: the linear and the Pacejka (Table 3) axle characteristics."""
     plt = pyplot()
-    v = P.values(P.VEHICLE)
+    v = parameters.values(parameters.VEHICLE)
     alpha = np.radians(np.linspace(0, 15, 300))
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(np.degrees(alpha), v["C_f"] * alpha, "r-", label="linear, C = 60 kN/rad")
@@ -44,14 +44,14 @@ def tyre_figure(out: Path) -> Path:
 
 def bode_figures(out: Path) -> list[Path]:
     plt = pyplot()
-    arm = {k: P.DRIVER[k].value for k in ("J_arm", "K_cont", "B_cont", "f_act", "beta_act")}
+    arm = {k: parameters.DRIVER[k].value for k in ("J_arm", "K_cont", "B_cont", "f_act", "beta_act")}
     w = np.logspace(-1, 3, 300)
     files = []
     for name, cases in (("fig27_internal_models.png", [(k, {}) for k in INTERNAL_MODELS]),
                         ("fig38_assist.png", [("K_assist = 0", {"K_assist": 0.0}), ("K_assist = 10", {"K_assist": 10.0})])):
         fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
         for label, change in cases:
-            plant = {**P.values(P.STEERING), **P.values(P.VEHICLE), **change}
+            plant = {**parameters.values(parameters.STEERING), **parameters.values(parameters.VEHICLE), **change}
             kind = label if label in INTERNAL_MODELS else "full"
             im = make_internal_model(kind, arm_steering_vehicle(**arm, **plant), 100.0, plant)
             H = im.frequency_response(w)[0, 0]

@@ -9,6 +9,7 @@ from pathlib import Path
 from ... import resources
 from ...nms.feel.analyses import PUBLISHED_RANGES
 from ...nms.results.plots import FEEL_FILES, pyplot
+from ...runner.summary import Status
 from .. import optimize, sweep
 from ..runs import Batch, RunSpec
 
@@ -41,7 +42,7 @@ def build(out: Path, batch: Batch, steering_optima: list[dict]) -> dict:
     optimize.write(target, target_optima, out / "optimize_steering_feel")
     return {"runs": runs, "ranges": ranges_table(runs), "cars": cars_table(runs),
             "plots": {folder: out / "runs" / folder / FEEL_FILES[s["experiment"]["analysis"]]
-                      for folder, s in runs.items() if s["status"] == "ok"},
+                      for folder, s in runs.items() if s.status is Status.OK},
             "gradient_vs_pw": gradient_against_pw(rows, steering_optima, out), "target": target_optima}
 
 
@@ -75,8 +76,8 @@ def gradient_against_pw(rows: list[dict], steering_optima: list[dict], out: Path
         for plant, style in (("table2", "-"), ("typical_car", "--")):
             pick = [r for r in rows if r["parameter"] == par and r["plant"] == plant]
             weave = sorted((r["value"], r.get("torque_gradient_at_0g_Nm_per_g")) for r in pick
-                           if r["environment"] == "weave" and r["status"] == "ok")
-            pw = sorted((r["value"], r.get("PW")) for r in pick if r["environment"] == "lane_change" and r["status"] == "ok")
+                           if r["environment"] == "weave" and r["status"] == Status.OK)
+            pw = sorted((r["value"], r.get("PW")) for r in pick if r["environment"] == "lane_change" and r["status"] == Status.OK)
             ax.plot(*zip(*weave), "b" + style + "o", ms=4, label=f"torque gradient, {plant}")
             pw_axis.plot(*zip(*pw), "r" + style + "s", ms=4, label=f"lane change PW, {plant}")
         optimum = next((o["optimum"] for o in steering_optima if o["environment"] == "dlc_80" and o["mood"] == "PW"

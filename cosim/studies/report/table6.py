@@ -7,6 +7,7 @@ import csv
 import numpy as np
 
 from ... import resources
+from ...runner.summary import Status
 from ..sweep import COSTS, Sweep
 
 DATA = resources.THESIS_DATA
@@ -34,7 +35,7 @@ def compare_table6(sweep: Sweep, rows: list[dict], theirs: dict | None = None) -
     for key, t in theirs.items():
         o = ours.get(key)
         for c in COSTS:
-            ov = o.get(c) if o and o["status"] == "ok" else None
+            ov = o.get(c) if o and o["status"] == Status.OK else None
             tv = t[c]
             if ov is not None and tv is not None:
                 compared += 1
@@ -45,7 +46,7 @@ def compare_table6(sweep: Sweep, rows: list[dict], theirs: dict | None = None) -
             continue
         ref_key = (plant, par, reference[par], env)
         o, oref, tref = ours.get((plant, par, value, env)), ours.get(ref_key), theirs.get(ref_key)
-        if not (o and oref and tref and o["status"] == oref["status"] == "ok"):
+        if not (o and oref and tref and o["status"] == oref["status"] == Status.OK):
             continue
         for c in COSTS:
             if t[c] is None or tref[c] is None:

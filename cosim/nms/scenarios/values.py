@@ -1,0 +1,141 @@
+"""One value of a scenario into its part, checked the same from the file and from --set:
+a [scenario] key (set_scenario_key), a parameter start value (set_parameter, its bounds from
+the parameter table nms_models/parameters.py), a named parameter set, a road."""
+from __future__ import annotations
+
+import difflib
+import math
+import re
+from pathlib import Path
+
+from nms_models.driver import CHOICES
+from nms_models.parameter_sets import PARAMETER_SETS
+from nms_models.parameters import BY_NAME
+from nms_models.road import NAMED_ROADS, read_csv_points
+from nms_models.vehicle import TYRE_MODELS
+
+from ...master import UserError
+from .listing import resolve
+from .toml_checks import check_type, unknown_key
+
+# [scenario] key -> (part, type)
+SCENARIO_KEYS = {"name": ("experiment", str), "description": ("experiment", str), "thesis": ("experiment", str),
+                 "duration": ("experiment", float), "road": ("experiment", str),
+                 "amplitude_window": ("experiment", float), "analysis": ("experiment", str),
+                 "parameter_set": ("experiment", str),
+                 "step": ("numerics", float), "output_interval": ("numerics", float),
+                 "internal_model_copy": ("parameters", str),
+                 "reference": ("costs", str), "cocontraction_time_factor": ("costs", (str, float))}
+REQUIRED = ("name", "description", "thesis", "duration")
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}")   # a scenario name is a folder name: results/NAME
+ANALYSES = ("weave", "step_steer", "frequency_response", "steady_state_circle")   # iso_tests.py
+ALLOWED = {("driver", k): allowed for k, (_, allowed, _) in CHOICES.items() if allowed} | \
+    {("vehicle", "tyre_model"): TYRE_MODELS}             # the String choices of our FMUs
+
+
+def _one_of(value, allowed, where, fieldname):
+    if value not in allowed:
+        close = difflib.get_close_matches(value, allowed, n=1)
+        raise UserError(where, fieldname, f"{value!r} is not one of {', '.join(allowed)}",
+                        f"did you mean '{close[0]}'?" if close else f"use one of {', '.join(allowed)}")
+
+
+def set_scenario_key(sc, key: str, value, where: str, fieldname: str, base: Path):
+    """One [scenario] key into its part, checked; a road file path is resolved against base."""
+    if key not in SCENARIO_KEYS:
+        unknown_key(where, fieldname, key, SCENARIO_KEYS)
+    part, typ = SCENARIO_KEYS[key]
+    value = check_type(value, typ, where, fieldname)
+    if key == "name" and not NAME.fullmatch(value):
+        raise UserError(where, fieldname, f"{value!r} is not a plain name (it names the folder results/NAME)",
+                        "use letters, digits, _ . + - only, starting with a letter or digit")
+    if key == "reference" and not resolve(value).is_file():
+        raise UserError(where, fieldname, f"no scenario '{value}' to normalise the costs by",
+                        "name a scenario from 'cosim list' or a TOML path")
+    if key == "duration" and not value > 0:
+        raise UserError(where, fieldname, f"must be > 0 s, got {value}", "give a positive duration")
+    if key in ("step", "output_interval", "amplitude_window") and not value > 0:
+        raise UserError(where, fieldname, f"must be > 0 s, got {value:g}", "give a positive time in s")
+    if key == "internal_model_copy" and value not in ("adapted", "nominal"):
+        raise UserError(where, fieldname, f"'{value}' is not adapted or nominal",
+                        "write internal_model_copy = \"adapted\" or \"nominal\"")
+    if key == "cocontraction_time_factor" and (isinstance(value, str) and value != "measured"
+                                               or not isinstance(value, str) and not 0 <= value <= 1):
+        raise UserError(where, fieldname, f"{value!r} is neither 'measured' nor a number in [0, 1]",
+                        "write \"measured\" or a fraction such as 1.0")
+    if key == "road":
+        value = check_road(value, base, where, fieldname)
+    if key == "analysis":
+        _one_of(value, ANALYSES, where, fieldname)
+    if key == "parameter_set":
+        _one_of(value, tuple(PARAMETER_SETS), where, fieldname)
+        apply_parameter_set(sc, value, where, fieldname)
+    setattr(getattr(sc, part), key, value)
+    sc.origin[key] = where
+
+
+def apply_parameter_set(sc, name: str, where: str, fieldname: str):
+    """A named parameter set's values under everything set explicitly: a value the file or a
+    --set gave keeps it, the set's previous values are replaced."""
+    previous = f"parameter set {sc.experiment.parameter_set}"
+    for (inst, key), origin in list(sc.parameters.origin.items()):
+        if origin == previous:
+            del sc.parameters.values[inst][key], sc.parameters.origin[(inst, key)]
+    for inst, values in PARAMETER_SETS[name].values.items():
+        for key, value in values.items():
+            if (inst, key) not in sc.parameters.origin:
+                sc.parameters.values[inst][key] = value
+                sc.parameters.origin[(inst, key)] = f"parameter set {name}"
+
+
+def check_road(value: str, base: Path, where: str, fieldname: str) -> str:
+    """A named road, or the path of a readable x,y CSV (relative to base) made absolute."""
+    if value in NAMED_ROADS:
+        return value
+    road_path = (base / value).resolve()
+    fix = f"give {', '.join(NAMED_ROADS)} or an x,y CSV path relative to the scenario (docs/scenarios.md)"
+    if not road_path.is_file():
+        raise UserError(where, fieldname, f"road file not found: {road_path}", fix)
+    try:
+        read_csv_points(road_path)
+    except (ValueError, OSError) as err:
+        raise UserError(where, fieldname, f"road file {road_path} {err}", "write a CSV with header x,y and "
+                        "one row per point, x increasing (docs/scenarios.md)") from None
+    return str(road_path)
+
+
+def set_parameter(sc, inst: str, key: str, value, where: str, fieldname: str, base: Path | None = None):
+    """One start value of an FMU parameter: a choice among its allowed strings, a finite number
+    within the bounds of the parameter table, a boolean or a string."""
+    if inst == "driver" and key == "road" and isinstance(value, str):
+        value = check_road(value, base or sc.file.parent, where, fieldname)
+    allowed = ALLOWED.get((inst, key))
+    if allowed and isinstance(value, str):
+        _one_of(value, allowed, where, fieldname)
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = float(value)
+        if not math.isfinite(value):
+            raise UserError(where, fieldname, f"must be finite, got {value!r}", "give a finite number")
+        check_bounds(key, value, where, fieldname)
+    elif not isinstance(value, (str, bool)):
+        raise UserError(where, fieldname, f"expected a number, boolean or string, got {value!r}",
+                        "give a scalar value")
+    sc.parameters.values[inst][key] = value
+    sc.parameters.origin[(inst, key)] = where
+
+
+def check_bounds(key: str, value: float, where: str, fieldname: str):
+    """A number against the min / max of its parameter in nms_models/parameters.py (none: any)."""
+    p = BY_NAME.get(key)
+    if p is None:
+        return
+    if p.min is not None and p.min_exclusive and not value > p.min:
+        raise UserError(where, fieldname, f"must be > {p.min:g}, got {value:g}",
+                        "give a physical, positive value" if p.min == 0 else f"give a value above {p.min:g}")
+    if p.min is not None and not p.min_exclusive and value < p.min:
+        raise UserError(where, fieldname, f"must be >= {p.min:g}, got {value:g}",
+                        "give a non-negative value" if p.min == 0 else f"give a value of at least {p.min:g}")
+    if p.max is not None and not value <= p.max:
+        low = "-inf" if p.min is None else f"{p.min:g}"
+        raise UserError(where, fieldname, f"must be in [{low}, {p.max:g}], got {value:g}",
+                        "give a level from 0 to 1" if (p.min, p.max) == (0, 1) else f"give a value from {low} to {p.max:g}")

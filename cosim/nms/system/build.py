@@ -1,0 +1,88 @@
+"""The FMU system of a scenario, ready to run: instances and start values from the wiring, a
+swapped-in vehicle in place of ours, every value the user set checked against the model
+descriptions, the FMUs checked as built from these sources, and the execution with its
+controllability watch."""
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+from ... import resources
+from ...master import FixedStepAlgorithm, Instance, Manipulator, SystemStructure, UserError
+from ...master.model_description import ModelDescription
+from ...runner.stopping import interruptible
+from ..scenarios import Scenario
+from ..vehicles.swapped import SwappedVehicle, swapped_vehicle
+from . import wiring
+from .watch import ControllabilityWatch
+
+DEFAULT_FMU_DIR = resources.default_fmu_dir()     # where `cosim build` writes (cosim/resources.py)
+
+
+def build_system(sc: Scenario, fmu_dir: Path, vehicle: SwappedVehicle | None = None):
+    """(SystemStructure with start values, manipulators) of a scenario, optionally with a
+    swapped-in vehicle: its instance, and the driver's beliefs about it (im_*) where the
+    scenario does not set them."""
+    plant = dict(sc.parameters.values, vehicle={}) if vehicle else sc.parameters.values
+    values = wiring.start_values(plant, sc.parameters.internal_model_copy, sc.experiment.road)
+    instances = {name: Instance(name, wiring.fmu_path(fmu_dir, name), values[name], {}, str(sc.file))
+                 for name in wiring.INSTANCES}
+    if vehicle is not None:
+        for key, value in vehicle.beliefs.items():
+            instances["driver"].start_values.setdefault(key, value)
+        instances["vehicle"] = vehicle.swap.instance
+    manipulators = [Manipulator(*route) for route in wiring.route_inputs(sc.experiment.inputs, values["steering"])]
+    return SystemStructure(instances, wiring.CONNECTIONS), manipulators
+
+
+def check_built(fmu_dir: Path, instances=wiring.INSTANCES):
+    """One line naming the folder looked in and the fix when an FMU of ours is not built there,
+    or was built from other sources than these (an edited model or an upgraded package: its
+    results would silently be the old model's)."""
+    default = Path(fmu_dir).resolve() == DEFAULT_FMU_DIR.resolve()
+    fix = ("run 'cosim build', which builds into it" if default
+           else f"run 'cosim build --out {fmu_dir}', or give --fmus the folder of the built FMUs")
+    missing = [wiring.fmu_path(fmu_dir, i).name for i in instances if not wiring.fmu_path(fmu_dir, i).is_file()]
+    if missing:
+        raise UserError(str(fmu_dir), ", ".join(missing),
+                        f"FMU not found in {'the default FMU folder (' + resources.fmu_dir_rule() + ')' if default else 'this folder'}",
+                        fix)
+    current = resources.fmu_package()
+    for instance in instances:
+        path = wiring.fmu_path(fmu_dir, instance)
+        with zipfile.ZipFile(path) as z:
+            bundles = {n.split("/")[1] for n in z.namelist() if n.startswith(f"resources/{resources.FMU_PACKAGE_PREFIX}")}
+        if bundles != {current}:
+            raise UserError(str(path), "build", f"built from other model sources ({', '.join(sorted(bundles)) or 'none'}) "
+                            f"than this nms-cosim ({current})", fix.replace("builds into it", "rebuilds it"))
+
+
+def check_values(sc: Scenario, system: SystemStructure, swapped: bool = False):
+    """Every value the user set, against the FMU's model description (name, causality, type),
+    refused naming the file or the --set that set it and the field as written there, and every
+    input target. A swapped vehicle's values and ports are checked by swapped_vehicle; execution
+    checks the rest (the connections, our im_* copies)."""
+    slaves = {name: ModelDescription.read(inst.fmu, inst.where, f"{name}.fmu") for name, inst in system.instances.items()}
+    for (inst, key), where in sc.parameters.origin.items():
+        if not (swapped and inst == "vehicle"):
+            slaves[inst].check_value(key, sc.parameters.values[inst][key], where, f"{inst}.{key}")
+    for i, spec in enumerate(sc.experiment.inputs):
+        if spec["target"] != "front_axle_force":
+            inst, _, port = spec["target"].partition(".")
+            slaves[inst].variable(system.instances[inst].port(port).variable, ("input",), str(sc.file),
+                                  f"input[{i}].target")
+
+
+def prepare(sc: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, vehicle_file=None, observers=(), vehicle=None):
+    """(Execution, road, cones) ready to run, every port and start value checked; vehicle: a
+    SwappedVehicle already set up (else one from vehicle_file, if given)."""
+    if vehicle is None and vehicle_file:
+        vehicle = swapped_vehicle(sc, vehicle_file)
+    check_built(Path(fmu_dir), [i for i in wiring.INSTANCES if not (vehicle and i == "vehicle")])
+    system, manipulators = build_system(sc, Path(fmu_dir), vehicle)
+    check_values(sc, system, swapped=vehicle is not None)
+    road, cones, follows_road = wiring.road_of(system.instances["driver"].start_values)
+    watch = ControllabilityWatch(road if follows_road else None)
+    execution = interruptible(system, FixedStepAlgorithm(sc.numerics.step), sc.numerics.output_interval,
+                              manipulators, [*observers, watch])
+    return execution, road, cones
