@@ -8,6 +8,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+# the test FMUs and helpers every test folder may use: trivial FMUs, the C vehicle FMU, its mapping
+FIXTURES = ROOT / "tests" / "fixtures"
+sys.path[1:1] = [str(FIXTURES), str(FIXTURES / "c_vehicle")]
 
 
 @pytest.fixture(scope="session")

@@ -1,4 +1,4 @@
-"""The FMUs in hosts other than our master: a C host of ours (gcc, like tests/system/c_vehicle),
+"""The FMUs in hosts other than our master: a C host of ours (gcc, like tests/fixtures/c_vehicle),
 with no environment at all (no LD_PRELOAD, no PYTHONPATH), and FMPy in fresh processes. Each
 runs, frees and exits 0 every time; the C host also restores and deserialises the state."""
 import math

@@ -1,14 +1,8 @@
-"""The runner's tests run on the trivial FMUs of tests/master (no physics of ours)."""
-import sys
-from pathlib import Path
-
+"""The runner's tests run on the trivial FMUs of tests/fixtures (no physics of ours)."""
 import pytest
+from trivial_fmus import build
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "master"))
-
-from trivial_fmus import build  # noqa: E402
-
-from cosim.master import Connection, Instance, Port, SystemStructure  # noqa: E402
+from cosim.master import Connection, Instance, Port, SystemStructure
 
 
 @pytest.fixture(scope="session")

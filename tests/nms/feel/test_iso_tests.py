@@ -1,5 +1,5 @@
 """The ISO steering-feel scenarios end to end (cosim/nms/feel/iso_tests.py on feel.py, whose
-analysis is tested on synthetic signals in tests/unit/test_feel.py): each runs, finds its
+analysis is tested on synthetic signals in tests/nms/feel/test_analyses.py): each runs, finds its
 input amplitude, and gives metrics that agree with the bicycle's closed forms where the
 steering system adds nothing; Table 2 and the typical car against the published ranges."""
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """A vehicle FMU that breaks mid-run: `cosim run dlc_80 --vehicle MAPPING` with the C test
-vehicle CBicycle (tests/system/c_vehicle) and its injected faults (fault_time, fault_kind):
+vehicle CBicycle (tests/fixtures/c_vehicle) and its injected faults (fault_time, fault_kind):
 
     1  every output NaN from fault_time on        4  pos_y = +inf from fault_time on
     2  fmi2DoStep returns fmi2Discard, logged     3  fmi2DoStep returns fmi2Error, no message
@@ -28,9 +28,8 @@ from cosim.nms.system.run import RUN_FILES
 from cosim.nms.vehicles.mapping import load_vehicle_swap
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parent / "c_vehicle"))
 from build_c_vehicle import build_c_vehicle_fmu  # noqa: E402
-from test_vehicle_swap import C_PORTS, mapping_text  # noqa: E402
+from c_vehicle_mapping import C_PORTS, mapping_text  # noqa: E402
 
 FAULT_TIME = 0.5
 DURATION = 1.0          # --set scenario.duration: the fault at 0.5 s is mid-run

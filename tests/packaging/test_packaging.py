@@ -1,5 +1,5 @@
 """What the wheel ships (pyproject.toml) and where the shipped files and the default folders are
-(cosim/resources.py); the wheel itself is built and run in tests/system/test_wheel.py."""
+(cosim/resources.py); the wheel itself is built and run in tests/packaging/test_wheel.py."""
 import tomllib
 from pathlib import Path
 

@@ -1,14 +1,12 @@
 """`cosim run SCENARIO --vehicle FILE`: a third-party FMI 2.0 co-simulation vehicle FMU
-(the hand-written C FMU CBicycle, tests/c_vehicle) replaces our pythonfmu VehicleBicycle.
+(the hand-written C FMU CBicycle, tests/fixtures/c_vehicle) replaces our pythonfmu VehicleBicycle.
 
 CBicycle has its own variable names and takes the steering angle in degrees, so the mapping
 file must rename every canonical port and scale delta_front by 180/pi.
 """
 from __future__ import annotations
 
-import math
 import os
-import sys
 import zipfile
 from pathlib import Path
 
@@ -22,39 +20,9 @@ from cosim.nms import scenarios as scenario
 from cosim.nms.vehicles.mapping import load_vehicle_swap
 from cosim.nms.system.wiring import VEHICLE_INPUTS, VEHICLE_OUTPUTS
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "c_vehicle"))
 from build_c_vehicle import build_c_vehicle_fmu  # noqa: E402
 
-DEG_PER_RAD = 180.0 / math.pi        # 57.29577951308232
-SPEED = 80 / 3.6                     # dlc_80 runs at 80 km/h
-
-# canonical port -> CBicycle variable; delta_front additionally gets the degree factor
-C_PORTS = {
-    "delta_front": "steer_deg",
-    "F_dist_front": "side_force",
-    "Fy_front": "front_force",
-    "alpha_front": "front_slip",
-    "X": "pos_x",
-    "Y": "pos_y",
-    "psi": "heading",
-    "yaw_rate": "yaw_vel",
-    "vy": "lat_vel",
-    "ay": "lat_acc",
-}
-CANONICAL_COLUMNS = [f"vehicle.{p}" for p in VEHICLE_OUTPUTS]
-
-
-def mapping_text(fmu: str, ports: dict | None = None, speed: float = SPEED) -> str:
-    """A --vehicle TOML; ports maps canonical -> variable (delta_front gets the degree factor)."""
-    ports = C_PORTS if ports is None else ports
-    lines = ["[vehicle]", f"fmu = {fmu!r}", "", "[vehicle.ports]"]
-    for canon, var in ports.items():
-        if canon == "delta_front":
-            lines.append(f'{canon} = {{ name = "{var}", factor = {DEG_PER_RAD!r} }}')
-        else:
-            lines.append(f'{canon} = "{var}"')
-    lines += ["", "[vehicle.parameters]", f"speed = {speed!r}", ""]
-    return "\n".join(lines)
+from c_vehicle_mapping import C_PORTS, CANONICAL_COLUMNS, DEG_PER_RAD, SPEED, mapping_text  # noqa: E402,F401
 
 
 @pytest.fixture(scope="module")

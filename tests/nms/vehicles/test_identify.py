@@ -14,7 +14,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 import zipfile
 from pathlib import Path
 
@@ -27,7 +26,6 @@ from cosim.nms.vehicles import identify
 from cosim.master.model_description import file_digest
 from cosim.nms.vehicles.mapping import load_vehicle_swap
 
-sys.path.insert(0, str(Path(__file__).resolve().parent / "c_vehicle"))
 from build_c_vehicle import build_c_vehicle_fmu  # noqa: E402
 
 HERE = Path(__file__).resolve().parent

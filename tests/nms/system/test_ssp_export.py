@@ -19,7 +19,6 @@ from cosim.master.ssp.common import NS, validate
 from cosim.nms.system import build as nms_build, wiring
 from cosim.nms import scenarios as scenario
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "master"))
 from trivial_fmus import build as build_trivial  # noqa: E402
 
 H = 1e-3
@@ -97,7 +96,7 @@ os._exit(0)          # skip the native exit handlers (the pythonfmu abort at exi
 '''
 
 
-DOCS = Path(__file__).resolve().parents[2] / "docs" / "importing.md"
+DOCS = Path(__file__).resolve().parents[3] / "docs" / "importing.md"
 
 
 def docs_recipe() -> str:
