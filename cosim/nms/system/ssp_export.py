@@ -1,6 +1,6 @@
 """A scenario as an SSP 1.0 archive (cosim export SCENARIO --ssp FILE).
 
-The system is the one `cosim run` builds (run.build_system: the FMUs, wiring.CONNECTIONS, the
+The system is the one `cosim run` builds (build.build_system: the FMUs, wiring.CONNECTIONS, the
 start values of wiring.start_values with the scenario's parameters and --set), written by the
 generic master.ssp.write_ssp. Every String choice the run sets is bound twice: as the String
 and as its Enumeration twin <name>_enum (by number), for runners that cannot set Strings
