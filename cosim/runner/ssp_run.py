@@ -41,7 +41,8 @@ def numerics(model: SspModel, stop_time=None, step=None, output_interval=None, a
     if interval < h - 1e-12:
         raise UserError("--output-interval" if output_interval is not None else where, "output interval",
                         f"{interval:g} s is shorter than the step {h:g} s", "give an output interval >= the step")
-    columns = sum(1 for inst in model.system.instances.values() for v in ModelDescription.read(inst.fmu, where, f"{inst.name}.fmu").outputs())
+    columns = sum(len(ModelDescription.read(inst.fmu, where, f"{inst.name}.fmu").outputs())
+                  for inst in model.system.instances.values())
     verdict = limits.assess(stop, h, interval, columns, allow_large)
     problems = verdict.problems if verdict.countable else ["cannot be counted"]
     if problems:

@@ -6,8 +6,8 @@ from pathlib import Path
 
 from .. import resources
 from ..master import UserError
-from ..nms.scenarios.toml_checks import read_toml
 from ..nms.scenarios import resolve
+from ..nms.scenarios.toml_checks import read_toml
 
 STUDY_FOLDERS = {"sweep": "sweeps", "optimize": "optimizations"}   # head table -> shipped folder
 

@@ -35,12 +35,12 @@ from nms_models.road import NAMED_ROADS
 from .. import interrupt, resources
 from ..master import UserError
 from ..master.model_description import ModelDescription, file_digest
-from ..runner.outputs import dumps, usable_folder
-from ..runner.summary import RunSummary, Status
+from ..nms import scenarios
 from ..nms.results import metrics
 from ..nms.system import build, run, wiring
-from ..nms import scenarios
 from ..nms.vehicles.mapping import load_vehicle_swap
+from ..runner.outputs import dumps, usable_folder
+from ..runner.summary import RunSummary, Status
 
 DEFAULT_CACHE = resources.default_cache_dir()      # .cache/runs of a clone (cosim/resources.py)
 CODE = (resources.PACKAGE / "master", resources.PACKAGE / "runner", resources.PACKAGE / "nms",

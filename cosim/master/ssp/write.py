@@ -34,7 +34,8 @@ def write_ssp(path, name: str, system: SystemStructure, stop_time: float, step: 
     ssc:LinearTransformation), the start values as inline parameter bindings and a default
     experiment from 0 to stop_time with the step (and output interval) as an annotation."""
     path = Path(path)
-    root = etree.Element(qualified("ssd", "SystemStructureDescription"), nsmap={k: NS[k] for k in ("ssc", "ssd", "ssv")},
+    root = etree.Element(qualified("ssd", "SystemStructureDescription"),
+                         nsmap={k: NS[k] for k in ("ssc", "ssd", "ssv")},
                          version="1.0", name=name)
     if description:
         root.set("description", description)
@@ -64,8 +65,10 @@ def write_ssp(path, name: str, system: SystemStructure, stop_time: float, step: 
         if not len(conns):
             comp.remove(conns)
         if inst.start_values:
-            pb = etree.SubElement(etree.SubElement(comp, qualified("ssd", "ParameterBindings")), qualified("ssd", "ParameterBinding"))
-            ps = etree.SubElement(etree.SubElement(pb, qualified("ssd", "ParameterValues")), qualified("ssv", "ParameterSet"),
+            bindings = etree.SubElement(comp, qualified("ssd", "ParameterBindings"))
+            pb = etree.SubElement(bindings, qualified("ssd", "ParameterBinding"))
+            values = etree.SubElement(pb, qualified("ssd", "ParameterValues"))
+            ps = etree.SubElement(values, qualified("ssv", "ParameterSet"),
                                   version="1.0", name=f"{n}_start_values")
             params = etree.SubElement(ps, qualified("ssv", "Parameters"))
             for var, value in inst.start_values.items():
@@ -77,7 +80,8 @@ def write_ssp(path, name: str, system: SystemStructure, stop_time: float, step: 
         for c in system.connections:
             sp = system.instances[c.source[0]].port(c.source[1])
             tp = system.instances[c.target[0]].port(c.target[1])
-            el = etree.SubElement(cons, qualified("ssd", "Connection"), startElement=c.source[0], startConnector=sp.variable,
+            el = etree.SubElement(cons, qualified("ssd", "Connection"), startElement=c.source[0],
+                                  startConnector=sp.variable,
                                   endElement=c.target[0], endConnector=tp.variable)
             factor, offset = tp.factor * sp.factor, tp.factor * sp.offset + tp.offset
             if (factor, offset) != (1.0, 0.0):

@@ -6,6 +6,8 @@ import numpy as np
 from nms_models import parameters
 from nms_models.vehicle import STANDARD_GRAVITY as G     # ay in g: max_abs_ay_g, the plots
 
+from ...runner.summary import Status
+
 from .cones import cone_positions, cone_strikes
 
 COSTS = ("P", "MW", "PW", "TOT")        # the costs normalised() gives, in the thesis' order
@@ -59,7 +61,7 @@ def compute(data: dict, road, status: str, e_setting, amplitude_window=None, con
         # summary says "partial": true); a cone struck before it ended is struck all the same.
         m["cones_struck"] = strikes(data, cones, driver_values).count
         m["iso3888_1"] = "pass" if m["cones_struck"] == 0 else "fail"
-    if status != "ok":
+    if status != Status.OK:
         return m
     e = cocontraction_time_factor(data["driver.T_hand"]) if e_setting == "measured" else float(e_setting)
     m["cocontraction_time_factor_e"] = e

@@ -62,7 +62,8 @@ def check_values(sc: Scenario, system: SystemStructure, swapped: bool = False):
     refused naming the file or the --set that set it and the field as written there, and every
     input target. A swapped vehicle's values and ports are checked by swapped_vehicle; execution
     checks the rest (the connections, our im_* copies)."""
-    slaves = {name: ModelDescription.read(inst.fmu, inst.where, f"{name}.fmu") for name, inst in system.instances.items()}
+    slaves = {name: ModelDescription.read(inst.fmu, inst.where, f"{name}.fmu")
+              for name, inst in system.instances.items()}
     for (inst, key), where in sc.parameters.origin.items():
         if not (swapped and inst == "vehicle"):
             slaves[inst].check_value(key, sc.parameters.values[inst][key], where, f"{inst}.{key}")

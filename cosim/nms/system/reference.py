@@ -17,8 +17,8 @@ from nms_models.driver import driver_from_parameters
 from nms_models.steering import steering_from_parameters
 from nms_models.vehicle import BicycleVehicle
 
-from . import wiring
 from ..scenarios import Scenario
+from . import wiring
 
 
 class _History:

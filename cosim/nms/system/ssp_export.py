@@ -21,8 +21,8 @@ from ...master import UserError
 from ...master.model_description import ModelDescription
 from ...master.ssp import write_ssp
 from ...runner.outputs import usable_folder
-from . import build
 from ..scenarios import Scenario
+from . import build
 
 # The codes of the FMUs' <name>_enum parameters (0 = as the String says), used when the model
 # description gives no enumeration items to read them from.

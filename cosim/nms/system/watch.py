@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from ...master import Observer, StopRun
+from ...runner.summary import Status
 
 
 class ControllabilityWatch(Observer):
@@ -23,9 +24,9 @@ class ControllabilityWatch(Observer):
 
     def observe(self, t, values):
         if self.isw is not None and abs(values[self.isw]) > self.SW_LIMIT_RAD:
-            raise StopRun("uncontrollable", f"steering wheel beyond two turns ({values[self.isw]:+.1f} rad) "
+            raise StopRun(Status.UNCONTROLLABLE, f"steering wheel beyond two turns ({values[self.isw]:+.1f} rad) "
                           f"at t = {t:.3f} s")
         if self.road is not None:
             err = values[self.iY] - float(self.road.y_at(values[self.iX]))
             if abs(err) > self.limit:
-                raise StopRun("uncontrollable", f"vehicle left the road by {err:+.2f} m at t = {t:.3f} s")
+                raise StopRun(Status.UNCONTROLLABLE, f"vehicle left the road by {err:+.2f} m at t = {t:.3f} s")

@@ -42,9 +42,10 @@ from nms_models.vehicle import STANDARD_GRAVITY, BicycleVehicle
 
 from ... import interrupt, resources
 from ...master import FixedStepAlgorithm, Manipulator, StopRun, SystemStructure, TimeSeries, UserError
+from ...master.model_description import ModelDescription, file_digest
 from ...runner.outputs import write_json, write_text
 from ...runner.stopping import interruptible
-from ...master.model_description import ModelDescription, file_digest
+from ...runner.summary import Status
 from .mapping import BELIEFS, BICYCLE, VehicleSwap, load_vehicle_swap
 from .units import check_mapping
 
@@ -115,10 +116,10 @@ def _drive(swap: VehicleSwap, duration: float, delta, force) -> dict:
     manipulators = [Manipulator("vehicle", "delta_front", delta), Manipulator("vehicle", "F_dist_front", force)]
     execution = interruptible(system, FixedStepAlgorithm(STEP), STEP, manipulators, [series])
     result = execution.run(until=duration)
-    if result.status == "interrupted":
+    if result.status == Status.INTERRUPTED:
         raise interrupt.Interrupted(interrupt.STATE.pending or 2)
-    if result.status != "ok":            # the FMU broke: a failed run (exit 4), not bad input
-        raise StopRun("failed", f"{swap.where}: the vehicle FMU failed in its identification run at "
+    if result.status != Status.OK:            # the FMU broke: a failed run (exit 4), not bad input
+        raise StopRun(Status.FAILED, f"{swap.where}: the vehicle FMU failed in its identification run at "
                       f"t = {result.t_end:.3f} s: {result.message}")
     data = series.table()
     return {"t": data["time"], **{c.split(".", 1)[1]: v for c, v in data.items() if c != "time"}}

@@ -14,8 +14,8 @@ from pathlib import Path
 from ... import resources
 from ...master import read_results
 from .. import claims, optimize, sweep
-from . import steering_feel as feel
 from ..runs import Batch, RunSpec
+from . import steering_feel as feel
 from .figures import FIGURE_RUNS, bode_figures, overlay_figures, tyre_figure
 from .render import render_html, render_markdown
 from .table6 import compare_table6
