@@ -5,8 +5,9 @@
 Each FMU bundles the physics core (nms_models) and fmus_src/fmu_base.py as one package
 named after a hash of their sources, and its wrapper under a hashed module name: every
 pythonfmu FMU shares the host's one interpreter (interpretation H4), so FMUs from different builds
-never import each other's code. The model description is completed with units,
-UnitDefinitions and InitialUnknowns, which pythonfmu does not write.
+never import each other's code. The model description is completed with units, each Real
+parameter's min / max / nominal (from the parameter table), UnitDefinitions and InitialUnknowns,
+which pythonfmu does not write.
 """
 from __future__ import annotations
 
@@ -53,6 +54,15 @@ def _real_starts_of(wrapper_module, model: str) -> dict:
     return {v.name: float(getattr(slave, v.local_name)) for v in slave.vars.values() if isinstance(v, Real)}
 
 
+def _bounds_of(wrapper_module, model: str) -> dict:
+    """Real parameter -> its FMI min / max / nominal, from the parameter-table entry the FMU
+    checks it against (fmu_base.ThinSlave.check_parameters); an unbounded side is left out. FMI's
+    min is inclusive: a parameter that must be > min declares min and refuses min itself."""
+    slave = getattr(wrapper_module, model)(instance_name="build")
+    return {name: {"min": par.min, "max": par.max, "nominal": par.nominal}
+            for name, par in slave.parameter_facts.items()}
+
+
 def _units_of(wrapper_module) -> dict:
     from nms_models import parameters
     tables = (parameters.VEHICLE, parameters.STEERING, parameters.DRIVER, parameters.PREVIEW)
@@ -62,8 +72,9 @@ def _units_of(wrapper_module) -> dict:
     return units
 
 
-def complete_model_description(fmu: Path, units: dict, enumerations: dict, real_starts: dict):
-    """Add unit attributes, UnitDefinitions, the Enumeration types of the <name>_enum
+def complete_model_description(fmu: Path, units: dict, enumerations: dict, real_starts: dict, bounds: dict):
+    """Add unit attributes, the min / max / nominal of each Real parameter (bounds: name ->
+    {"min", "max", "nominal"}, None for none), UnitDefinitions, the Enumeration types of the <name>_enum
     parameters (declared Integer by pythonfmu) and InitialUnknowns to modelDescription.xml, and
     write each Real start value exactly: pythonfmu writes 16 significant digits, and a double
     needs 17 to come back the same (Table 2's r_swr came back 1 ulp off, so an importer that sets
@@ -81,6 +92,10 @@ def complete_model_description(fmu: Path, units: dict, enumerations: dict, real_
             used.add(unit)
         if real is not None and real.get("start") is not None:
             real.set("start", repr(real_starts[sv.get("name")]))
+        if real is not None and sv.get("name") in bounds:
+            for attribute, value in bounds[sv.get("name")].items():
+                if value is not None:
+                    real.set(attribute, repr(float(value)))
         if sv.get("name") in enumerations:
             integer = sv.find("Integer")
             integer.tag = "Enumeration"
@@ -123,7 +138,8 @@ def compile_loader(tmp: Path) -> tuple[Path | None, str]:
     """fmus_src/loader.c compiled for this interpreter: (library, "") or (None, why not).
 
     The loader is the FMU's binary on Linux: it loads and starts this build's Python when the
-    host has none, and forwards every call to pythonfmu's binary (docs/importing.md)."""
+    host has none (else one named by NMS_COSIM_PYTHON or on PATH, of this minor version), and
+    forwards every call to pythonfmu's binary (docs/importing.md "Which Python an FMU uses")."""
     import sysconfig
     if sys.platform != "linux":
         return None, f"the loader is built on Linux only, not on {sys.platform}"
@@ -143,6 +159,7 @@ def compile_loader(tmp: Path) -> tuple[Path | None, str]:
         "/* written by build_fmus.py: the Python this FMU was built with */",
         f"#define NMS_LIBPYTHON {_c_string(str(libpython))}",
         f"#define NMS_PYTHON_HOME {_c_string(sys.base_prefix)}",
+        f"#define NMS_PYTHON_PREFIX {_c_string(sys.prefix)}",
         "static const char *const NMS_PYTHON_PATH[] = {" + ", ".join(map(_c_string, search)) + ", NULL};", ""]))
     library = tmp / "loader.so"
     cmd = [gcc, "-shared", "-fPIC", "-O2", "-Wall", f"-I{include}", f"-I{fmi2}", f"-I{tmp}",
@@ -243,7 +260,8 @@ def _build(out: Path, loader: bool) -> list[Path]:
                 wrapper_module = _load(script, f"_units_{model}")
                 complete_model_description(Path(fmu), _units_of(wrapper_module),
                                            _enumerations_of(wrapper_module, model),
-                                           _real_starts_of(wrapper_module, model))
+                                           _real_starts_of(wrapper_module, model),
+                                           _bounds_of(wrapper_module, model))
             finally:
                 sys.path.remove(str(Path(tmp)))
             if library is not None:

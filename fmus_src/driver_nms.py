@@ -39,6 +39,7 @@ class DriverNMS(ThinSlave):
         self.stepper = None
 
     def exit_initialization_mode(self):
+        self.check_parameters()
         values = {name: getattr(self, name) for name in (*parameters.DRIVER, *parameters.PREVIEW, *INTERNAL_COPY, *SWITCHES)}
         values.update({name: self.choice(name) for name in CHOICES})
         try:
@@ -49,7 +50,9 @@ class DriverNMS(ThinSlave):
 
     def do_step(self, current_time, step_size):
         stepper = self.stepper
-        if stepper is None or step_size != stepper.h:        # the first step, or the host changed it
+        if stepper is None or step_size != stepper.h:        # the first step, a changed step, or substeps
+            if step_size > MAX_STEP:
+                return self.step_in_substeps(current_time, step_size, MAX_STEP, DriverStepper, self.driver, INPUTS)
             stepper = self.stepper_for(step_size, MAX_STEP, DriverStepper, self.driver)
             if stepper is None:
                 return False

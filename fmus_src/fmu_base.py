@@ -9,6 +9,8 @@ Beyond pythonfmu's defaults (docs/importing.md):
   Strings (declared Integer here; build_fmus.py turns it into an Enumeration with its items);
 - the FMU state is complete: every attribute of the instance (steppers, delay lines, input
   histories, the current time), deep-copied on get and set, pickled for serialisation;
+- ``check_parameters`` refuses, at fmi2ExitInitializationMode, a parameter outside the bounds of
+  the parameter table (which build_fmus.py declares as min / max);
 - ``stepper_for`` refuses a communication step the models are not validated for and
   ``check_outputs`` an output that is not finite, both as a logged error, never status OK.
 """
@@ -21,9 +23,9 @@ import pickle
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-from nms_models.parameters import ENUM_SUFFIX
+from nms_models.parameters import ENUM_SUFFIX, number_text
 OUTPUT_BOUND = 1e9          # |output| beyond this is a diverged run, not a result
-_NOT_STATE = frozenset({"vars", "log_queue", "_names_by_vr", "enumerations"})
+_NOT_STATE = frozenset({"vars", "log_queue", "_names_by_vr", "enumerations", "parameter_facts"})
 
 
 class ThinSlave(Fmi2Slave):
@@ -36,6 +38,7 @@ class ThinSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.enumerations = {}          # <name>_enum -> (name, String default, items)
+        self.parameter_facts = {}       # Real parameter -> its entry of the parameter table (bounds)
         self.output_names = ()
 
     def add_parameters(self, table: dict):
@@ -44,6 +47,7 @@ class ThinSlave(Fmi2Slave):
             self.register_variable(Real(name, causality=Fmi2Causality.parameter,
                                         variability=Fmi2Variability.fixed,
                                         description=f"{par.description} [{par.unit}] ({par.source})"))
+            self.parameter_facts[name] = par
 
     def add_choice(self, name: str, start: str, description: str, items: tuple):
         """A String choice and its Enumeration twin <name>_enum: 0 leaves the choice to the
@@ -155,10 +159,13 @@ class ThinSlave(Fmi2Slave):
         below 1e-9 of the step is the host's time arithmetic (a step computed as t_k+1 - t_k from
         nanoseconds, as libcosim does), not a change: the step stays as it is, or every step
         would be discretised anew. The wrappers call this only when step_size differs from the
-        stepper's h: the steady path of do_step costs one comparison."""
+        stepper's h: the steady path of do_step costs one comparison. A longer finite step
+        reaches it from step_in_substeps as its substep."""
         if not 0.0 < step_size <= limit:
-            self.log(f"{self.modelName}: communication step {step_size!r} s is outside (0, {limit}] s, "
-                     f"the range this FMU is validated for; use a step of at most {limit} s",
+            why = "is not a positive finite number" if not 0.0 < step_size < math.inf else \
+                f"is outside (0, {limit}] s, the range this FMU's stepper is validated for"
+            self.log(f"{self.modelName}: communication step {step_size!r} s {why}; give a finite step > 0 s "
+                     f"(steps above {limit} s are taken in internal substeps of at most {limit} s)",
                      status=Fmi2Status.error)
             return None
         if self.stepper is None:
@@ -166,6 +173,52 @@ class ThinSlave(Fmi2Slave):
         elif abs(step_size - self.stepper.h) > 1e-9 * self.stepper.h:
             self.stepper.retime(step_size)
         return self.stepper
+
+    def step_in_substeps(self, current_time: float, step_size: float, limit: float, stepper_class, model,
+                         inputs) -> bool:
+        """A communication step above limit as n = ceil(step_size / limit) internal substeps of
+        step_size / n, each the FMU's own do_step with its stepper discretised at step_size / n.
+        False (a logged error) for a step that is not finite or an output that is not.
+
+        Inputs are known at the communication points only, and inside a step the FMU extrapolates
+        them linearly from their last two samples: substep j gets each input (names in ``inputs``)
+        on that line, u_k + (u_k - u_k-1) / h_k-1 * j step_size / n, with slope 0 when the
+        previous communication point is not known here (the first step, or one after a step at
+        or below the limit). The stepper's own extrapolation stays on the line: in substep 0 it
+        extrapolates from its samples at t_k-1 and t_k, in substep j >= 1 from those of the
+        substeps before, on the line; after the last substep its samples (``SAMPLES``) are set
+        back to the communication point's (t_k, spacing step_size), so the next step, long or
+        not, extrapolates from communication points as every step does. The host's input values
+        are restored; the outputs at t_k + step_size are the last substep's."""
+        if not math.isfinite(step_size):
+            return self.stepper_for(step_size, limit, stepper_class, model) is not None   # refused, logged
+        fresh = self.stepper is None
+        n = max(1, math.ceil(step_size / limit - 1e-9))       # a step computed from times may jitter
+        stepper = self.stepper_for(min(step_size / n, limit), limit, stepper_class, model)
+        h = stepper.h
+        d = self.__dict__
+        u = [d[name] for name in inputs]
+        last = d.get("_last_communication")                 # (t_k as it ended, its inputs, its step)
+        if not fresh and last is not None and abs(current_time - last[0]) <= 1e-6 * step_size:
+            slopes = [(a - b) / last[2] for a, b in zip(u, last[1])]
+        else:                                              # no earlier sample known to the substeps
+            slopes = [0.0] * len(u)
+            for name in stepper.SAMPLES:
+                if name in stepper.__dict__:
+                    setattr(stepper, name, None)
+        ok = self.do_step(current_time, h)
+        samples = {name: value for name, value in stepper.__dict__.items() if name in stepper.SAMPLES}
+        for j in range(1, n):
+            if not ok:
+                break
+            s = j * h
+            d.update((name, a + b * s) for name, a, b in zip(inputs, u, slopes))
+            ok = self.do_step(current_time + s, h)
+        d.update(zip(inputs, u))
+        stepper.__dict__.update(samples)
+        stepper.h_last = step_size
+        self._last_communication = (current_time + step_size, u, step_size)
+        return ok
 
     def check_outputs(self, time: float, values) -> bool:
         """False (a logged error) when one of the outputs just set (their values given) is not
@@ -183,6 +236,16 @@ class ThinSlave(Fmi2Slave):
 
     def values_of(self, table: dict) -> dict:
         return {name: getattr(self, name) for name in table}
+
+    def check_parameters(self):
+        """Refuse (fmi2Error) a Real parameter outside its bounds in the parameter table, naming
+        it, its value and the allowed range. Every parameter is fixed: the wrappers call this
+        first in exit_initialization_mode, once, and nothing is checked per step."""
+        d = self.__dict__
+        for name, par in self.parameter_facts.items():
+            value = d[name]
+            if not par.admits(value):
+                self.fail(f"{self.modelName}: {name} = {number_text(value)} is outside {par.range_text()}")
 
     def fail(self, message: str):
         """Report a configuration error to the importer's logger, then raise (fmi2Error)."""

@@ -35,15 +35,16 @@ class SteeringSystem(ThinSlave):
         self.stepper = None
 
     def exit_initialization_mode(self):
+        self.check_parameters()
         params = self.values_of(parameters.STEERING)
-        if params["J_s"] <= 0 or params["m_r"] <= 0 or params["e"] == 0 or params["i_sw"] == 0:
-            self.fail("SteeringSystem: J_s, m_r must be > 0 and e, i_sw non-zero")
         self.system = steering_from_parameters(params)
         self.stepper = None
 
     def do_step(self, current_time, step_size):
         stepper = self.stepper
-        if stepper is None or step_size != stepper.h:        # the first step, or the host changed it
+        if stepper is None or step_size != stepper.h:        # the first step, a changed step, or substeps
+            if step_size > MAX_STEP:
+                return self.step_in_substeps(current_time, step_size, MAX_STEP, SteeringStepper, self.system, INPUTS)
             stepper = self.stepper_for(step_size, MAX_STEP, SteeringStepper, self.system)
             if stepper is None:
                 return False

@@ -35,10 +35,8 @@ class VehicleBicycle(ThinSlave):
         self.stepper = None
 
     def exit_initialization_mode(self):
+        self.check_parameters()
         params = self.values_of(parameters.VEHICLE)
-        for name in ("vx", "m", "Iz", "a", "b"):
-            if params[name] <= 0:
-                self.fail(f"VehicleBicycle: {name} must be > 0, got {params[name]}")
         try:
             self.model = BicycleVehicle.from_parameters({**params, "tyre_model": self.choice("tyre_model")})
         except ValueError as err:
@@ -47,7 +45,9 @@ class VehicleBicycle(ThinSlave):
 
     def do_step(self, current_time, step_size):
         st = self.stepper
-        if st is None or step_size != st.h:                  # the first step, or the host changed it
+        if st is None or step_size != st.h:                  # the first step, a changed step, or substeps
+            if step_size > MAX_STEP:
+                return self.step_in_substeps(current_time, step_size, MAX_STEP, VehicleStepper, self.model, INPUTS)
             st = self.stepper_for(step_size, MAX_STEP, VehicleStepper, self.model)
             if st is None:
                 return False

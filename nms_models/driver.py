@@ -258,6 +258,10 @@ class DriverStepper:
     """
 
     OUTPUTS = tuple(OUTPUTS)
+    # The samples a step extrapolates from (with h_last, their spacing): the preview output, the
+    # wheel angle and rate, the Smith predictor's pose. The FMU's internal substeps of a long
+    # communication step set them back to the communication point's.
+    SAMPLES = ("prev_p", "prev_sw", "prev_pose")
 
     def __init__(self, driver: NMSDriver, h: float):
         self.d, self.h = driver, h

@@ -14,7 +14,8 @@ import numpy as np
 from .linalg import expm
 
 # Largest macro step the models are validated for: dlc_80 still runs stable and unclipped at it
-# (docs/numerics.md, interpretation H3). The FMUs refuse longer steps; cosim refuses them as input.
+# (docs/numerics.md, interpretation H3). cosim refuses a longer macro step for the coupled system;
+# an FMU alone takes a longer communication step as internal substeps of at most this.
 MAX_STEP = 4e-3
 
 

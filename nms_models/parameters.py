@@ -15,16 +15,45 @@ class Parameter:
     unit: str
     description: str
     source: str
-    min: float | None = None        # bounds a scenario or --set is checked against (cosim/nms/scenarios/values.py)
+    # The bounds (interpretation C9): a scenario and --set are checked against them
+    # (cosim/nms/scenarios/values.py), the FMUs declare them (build_fmus.py) and refuse a value
+    # outside them at fmi2ExitInitializationMode (fmus_src/fmu_base.py). None: unbounded.
+    min: float | None = None
     max: float | None = None
     min_exclusive: bool = False     # True: value > min, else value >= min
 
+    @property
+    def nominal(self) -> float:
+        """A typical magnitude (the FMI nominal): |default|, or 1 for a default of 0."""
+        return abs(self.value) or 1.0
 
-# The bounds of the tables below: a physical quantity that must be positive, one that may be
-# zero, and a level from 0 to 1.
+    def admits(self, value: float) -> bool:
+        """value is finite and within the bounds (an unbounded side is open: inf is refused)."""
+        return math.isfinite(value) \
+            and (self.min is None or (value > self.min if self.min_exclusive else value >= self.min)) \
+            and (self.max is None or value <= self.max)
+
+    def range_text(self) -> str:
+        """The allowed range as an interval: [0, 1], (0, inf), (-inf, 1]."""
+        low = "(-inf" if self.min is None else ("(" if self.min_exclusive else "[") + number_text(self.min)
+        return f"{low}, " + ("inf)" if self.max is None else number_text(self.max) + "]")
+
+
+def number_text(value: float) -> str:
+    """A number in a message: the shortest text that reads back the same, 5 rather than 5.0."""
+    text = repr(float(value))
+    return text[:-2] if text.endswith(".0") else text
+
+
+# The bounds of the tables below, from physics alone: a quantity that must be positive (a mass,
+# an inertia, a speed, a ratio, a lag's time constant), one that may be zero (a stiffness, a
+# damping, a delay, a feedback gain whose sign the model fixes), a level from 0 to 1, and the
+# two single bounds below. No upper bound where physics gives none.
 POSITIVE = {"min": 0.0, "min_exclusive": True}
 NON_NEGATIVE = {"min": 0.0}
 LEVEL = {"min": 0.0, "max": 1.0}
+AT_MOST_ONE = {"max": 1.0}          # Pacejka's curvature factor: E <= 1 (E > 1 is no tyre)
+AT_LEAST_ONE = {"min": 1.0}         # a count of lag stages: at least one
 
 
 # A String choice's Enumeration twin, for importers that cannot set Strings, is the Integer
@@ -39,10 +68,10 @@ VEHICLE = {
     "b": Parameter(1.448, "m", "CG to rear axle", "interpretation D1 (wheelbase 2.888 m)", **POSITIVE),
     "C_f": Parameter(60000.0, "N/rad", "front axle cornering stiffness (linear tyres)", "Table 2", **NON_NEGATIVE),
     "C_r": Parameter(60000.0, "N/rad", "rear axle cornering stiffness (linear tyres)", "Table 2", **NON_NEGATIVE),
-    "pac_B": Parameter(9.0, "1", "Pacejka stiffness factor B", "Table 3"),
-    "pac_C": Parameter(2.4, "1", "Pacejka shape factor C", "Table 3"),
+    "pac_B": Parameter(9.0, "1", "Pacejka stiffness factor B", "Table 3", **NON_NEGATIVE),
+    "pac_C": Parameter(2.4, "1", "Pacejka shape factor C", "Table 3", **NON_NEGATIVE),
     "pac_D": Parameter(8500.0, "N", "Pacejka peak factor D = F_z per axle", "Table 3", **NON_NEGATIVE),
-    "pac_E": Parameter(1.0, "1", "Pacejka curvature factor E", "Table 3"),
+    "pac_E": Parameter(1.0, "1", "Pacejka curvature factor E", "Table 3", **AT_MOST_ONE),
 }
 
 STEERING = {
@@ -63,42 +92,42 @@ DRIVER = {
     "T_limit": Parameter(50.0, "N.m", "torque limiter on the brain command", "Table 1, interpretation D11", **POSITIVE),
     "f_act": Parameter(2.17, "Hz", "activation dynamics eigenfrequency", "Table 1, eq. 15", **POSITIVE),
     "beta_act": Parameter(0.74, "1", "activation dynamics relative damping", "Table 1, eq. 15", **POSITIVE),
-    "K_gto": Parameter(0.0, "1", "Golgi tendon organ gain (muscle force feedback)", "Table 1"),
+    "K_gto": Parameter(0.0, "1", "Golgi tendon organ gain (muscle force feedback)", "Table 1", **NON_NEGATIVE),
     "tau_gto": Parameter(0.0284, "s", "GTO neural delay", "Table 1", **NON_NEGATIVE),
     "J_arm": Parameter(0.16, "kg.m2", "arm inertia (both arms, about the wheel axis)", "Table 1", **POSITIVE),
-    "K_int_relax": Parameter(4.9056, "N.m/rad", "intrinsic stiffness at u_cc = 0", "Table 1"),
-    "B_int_relax": Parameter(0.6671, "N.m.s/rad", "intrinsic damping at u_cc = 0", "Table 1"),
-    "K_int_tensed": Parameter(100.0, "N.m/rad", "intrinsic stiffness at u_cc = 1", "Table 1"),
-    "B_int_tensed": Parameter(1.0, "N.m.s/rad", "intrinsic damping at u_cc = 1", "Table 1"),
-    "K_p_relax": Parameter(0.0, "N.m/rad", "spindle position gain at u_spin = 0", "Table 1"),
-    "K_v_relax": Parameter(0.27, "N.m.s/rad", "spindle velocity gain at u_spin = 0", "Table 1"),
-    "K_p_tensed": Parameter(8.20, "N.m/rad", "spindle position gain at u_spin = 1", "Table 1"),
-    "K_v_tensed": Parameter(3.37, "N.m.s/rad", "spindle velocity gain at u_spin = 1", "Table 1"),
+    "K_int_relax": Parameter(4.9056, "N.m/rad", "intrinsic stiffness at u_cc = 0", "Table 1", **NON_NEGATIVE),
+    "B_int_relax": Parameter(0.6671, "N.m.s/rad", "intrinsic damping at u_cc = 0", "Table 1", **NON_NEGATIVE),
+    "K_int_tensed": Parameter(100.0, "N.m/rad", "intrinsic stiffness at u_cc = 1", "Table 1", **NON_NEGATIVE),
+    "B_int_tensed": Parameter(1.0, "N.m.s/rad", "intrinsic damping at u_cc = 1", "Table 1", **NON_NEGATIVE),
+    "K_p_relax": Parameter(0.0, "N.m/rad", "spindle position gain at u_spin = 0", "Table 1", **NON_NEGATIVE),
+    "K_v_relax": Parameter(0.27, "N.m.s/rad", "spindle velocity gain at u_spin = 0", "Table 1", **NON_NEGATIVE),
+    "K_p_tensed": Parameter(8.20, "N.m/rad", "spindle position gain at u_spin = 1", "Table 1", **NON_NEGATIVE),
+    "K_v_tensed": Parameter(3.37, "N.m.s/rad", "spindle velocity gain at u_spin = 1", "Table 1", **NON_NEGATIVE),
     "tau_spin": Parameter(0.0284, "s", "spinal (spindle reflex) delay", "Table 1", **NON_NEGATIVE),
     "K_cont": Parameter(636.86, "N.m/rad", "hand-wheel contact stiffness", "Table 1", **POSITIVE),
     "B_cont": Parameter(13.27, "N.m.s/rad", "hand-wheel contact damping", "Table 1", **NON_NEGATIVE),
-    "P_corr": Parameter(0.6, "N.m/rad", "correction torque PID: proportional gain", "Table 1"),
-    "I_corr": Parameter(4.0, "N.m/(rad.s)", "correction torque PID: integral gain", "Table 1"),
-    "D_corr": Parameter(0.0, "N.m.s/rad", "correction torque PID: derivative gain", "Table 1"),
+    "P_corr": Parameter(0.6, "N.m/rad", "correction torque PID: proportional gain", "Table 1", **NON_NEGATIVE),
+    "I_corr": Parameter(4.0, "N.m/(rad.s)", "correction torque PID: integral gain", "Table 1", **NON_NEGATIVE),
+    "D_corr": Parameter(0.0, "N.m.s/rad", "correction torque PID: derivative gain", "Table 1", **NON_NEGATIVE),
     "tau_corr": Parameter(0.5, "s", "correction torque brain processing delay", "section 5.1.2", **NON_NEGATIVE),
     "u_cc": Parameter(0.0, "1", "co-contraction level (0 relaxed .. 1 full)", "section 4.1.1", **LEVEL),
-    "u_spin": Parameter(0.0, "1", "spindle gain scaling (0 relaxed .. 1 tensed)", "section 4.1.1", **NON_NEGATIVE),
+    "u_spin": Parameter(0.0, "1", "spindle gain scaling (0 relaxed .. 1 tensed)", "section 4.1.1", **LEVEL),
     "f_butterworth": Parameter(100.0, "Hz", "cutoff of the 5th-order Butterworth in the inverse model",
                                "section 5.1.2", **POSITIVE),
     "K_brain_original": Parameter(1.0, "N.m/rad", "original model: desired angle to brain command",
-                                  "interpretation D6"),
-    "K_servo": Parameter(400.0, "N.m/rad", "angle-servo baseline: position gain", "interpretation D7"),
-    "B_servo": Parameter(8.0, "N.m.s/rad", "angle-servo baseline: rate gain", "interpretation D7"),
+                                  "interpretation D6", **NON_NEGATIVE),
+    "K_servo": Parameter(400.0, "N.m/rad", "angle-servo baseline: position gain", "interpretation D7", **NON_NEGATIVE),
+    "B_servo": Parameter(8.0, "N.m.s/rad", "angle-servo baseline: rate gain", "interpretation D7", **NON_NEGATIVE),
 }
 
 PREVIEW = {
     "T_prev": Parameter(0.2, "s", "preview (look-ahead) time", "section 6.1", **NON_NEGATIVE),
-    "P_y": Parameter(1.6, "rad/m", "gain on the previewed lateral error", "section 6.1"),
-    "P_psi": Parameter(13.0, "rad/rad", "gain on the previewed yaw angle error", "section 6.1"),
+    "P_y": Parameter(1.6, "rad/m", "gain on the previewed lateral error", "section 6.1", **NON_NEGATIVE),
+    "P_psi": Parameter(13.0, "rad/rad", "gain on the previewed yaw angle error", "section 6.1", **NON_NEGATIVE),
     "tau_visual": Parameter(0.16, "s", "visual (brain) processing delay, mean", "section 3, interpretation D5", **POSITIVE),
-    "n_visual_stages": Parameter(6.0, "1", "first-order stages of the Erlang visual lag", "interpretation D5", **POSITIVE),
+    "n_visual_stages": Parameter(6.0, "1", "first-order stages of the Erlang visual lag", "interpretation D5", **AT_LEAST_ONE),
     "tau_proprio": Parameter(0.0284, "s", "Smith predictor: proprioceptive lag of the steering angle driving the "
-                             "internal vehicle model, and the smoothing lag of the command", "interpretation D5"),
+                             "internal vehicle model, and the smoothing lag of the command", "interpretation D5", **POSITIVE),
     "vehicle_width": Parameter(1.85, "m", "vehicle width w for the ISO 3888-1 lanes", "interpretation D10", **NON_NEGATIVE),
     "vehicle_length": Parameter(4.7, "m", "vehicle body length for the ISO 3888-1 cone strikes: a typical length for "
                                 "the Table 2 car's 2.888 m wheelbase (the thesis gives none); the body is a rectangle "

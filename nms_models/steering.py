@@ -59,6 +59,10 @@ class SteeringStepper:
     """Exact macro step of the steering system for inputs extrapolated linearly from
     their last two samples (interpretation H1); outputs at the step's end."""
 
+    # The input samples a step extrapolates from (with h_last, their spacing). The FMU's internal
+    # substeps of a long communication step set them back to the communication point's.
+    SAMPLES = ("prev_u",)
+
     def __init__(self, system: LinearSystem, h: float):
         self.sys = system
         self.retime(h)

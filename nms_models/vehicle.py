@@ -155,6 +155,10 @@ class VehicleStepper:
     RK4 sub-steps of at most max_substep on ``derivatives``.
     """
 
+    # The input samples a step extrapolates from (with h_last, their spacing). The FMU's internal
+    # substeps of a long communication step set them back to the communication point's.
+    SAMPLES = ("prev",)
+
     def __init__(self, model: BicycleVehicle, h: float, max_substep: float = 1e-3):
         self.model, self.max_substep = model, max_substep
         self.retime(h)

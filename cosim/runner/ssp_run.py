@@ -36,6 +36,12 @@ def numerics(model: SspModel, stop_time=None, step=None, output_interval=None, a
                         "give a positive stop time in s")
     if not (math.isfinite(h) and h > 0):
         raise UserError("--step" if step is not None else where, "step", f"{h!r} is not > 0", "give e.g. 0.001")
+    limit = ex.max_stable_step            # the coupled system's, when the SSD says (cosim export does)
+    if limit is not None and h > limit + 1e-12:
+        raise UserError("--step" if step is not None else where, "step",
+                        f"macro step {h:g} s exceeds the largest stable step {limit:g} s of this system "
+                        f"(the SSD's DefaultExperiment annotation {ANNOTATION_TYPE} maxStableStep)",
+                        f"use a step <= {limit:g} s")
     interval = output_interval if output_interval is not None else ex.output_interval
     interval = interval if interval is not None else h
     if interval < h - 1e-12:

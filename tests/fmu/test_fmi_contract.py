@@ -127,12 +127,14 @@ def test_a_changed_step_keeps_the_straight_run_exact(fmu_dir):
 
 
 @pytest.mark.parametrize("model", MODELS)
-def test_a_step_beyond_the_validated_limit_is_an_error_that_names_it(fmu_dir, model):
+def test_a_step_beyond_the_internal_limit_is_taken_in_substeps(fmu_dir, model):
+    """0.07 s, what FMPy's CLI once chose for DriverNMS, was refused; now it is 18 internal
+    substeps of 3.9 ms (tests/fmu/test_substeps.py). A step that is not > 0 and finite is still
+    refused there."""
     slave = started(fmu_dir, model)
-    with pytest.raises(FMICallException) as err:
-        slave.fmu.doStep(0.0, 0.07)                  # what FMPy's CLI once chose for DriverNMS
-    assert err.value.status == 3                     # fmi2Error, not fmi2Discard, never OK
-    assert "0.004" in slave.first_error() and "0.07" in slave.first_error()
+    slave.fmu.doStep(0.0, 0.07)
+    slave.fmu.doStep(0.07, 0.07)
+    assert not [text for status, text in slave.messages if status >= 2], slave.messages
     slave.close()
 
 
@@ -205,5 +207,6 @@ def test_the_reason_of_an_error_reaches_a_host_that_did_not_ask_for_debug_loggin
     def logger(env, instance, status, category, message):
         messages.append((status, message.decode() if isinstance(message, bytes) else message))
     with pytest.raises(FMICallException):
-        fmpy.simulate_fmu(str(fmu_dir / "DriverNMS.fmu"), stop_time=7.0, logger=logger)
-    assert any(status == 3 and "use a step of at most 0.004 s" in text for status, text in messages), messages
+        fmpy.simulate_fmu(str(fmu_dir / "VehicleBicycle.fmu"), stop_time=1.0, logger=logger,
+                          start_values={"delta_front": float("nan")})
+    assert any(status == 3 and "output Fy_front = nan" in text for status, text in messages), messages

@@ -17,7 +17,10 @@ FMU_TYPE = "application/x-fmu-sharedlibrary"
 PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
 # The macro step and the recording interval, which SSP 1.0 has no attribute for, as an
 # annotation of ssd:DefaultExperiment:
-#   <ssc:Annotation type="org.nms-cosim.experiment"><cosim:Experiment stepSize=".." outputInterval=".."/>
+#   <ssc:Annotation type="org.nms-cosim.experiment"><cosim:Experiment stepSize=".." outputInterval=".."
+#                                                    maxStableStep=".."/>
+# (maxStableStep: the largest macro step with which the coupled system is stable; cosim simulate
+# refuses a longer one)
 ANNOTATION_TYPE = "org.nms-cosim.experiment"
 ANNOTATION_NS = "urn:nms-cosim:ssp:experiment:1"
 SSV_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")

@@ -41,11 +41,13 @@ from .common import FMU_TYPE, NS, PARAMETER_SET_TYPE, SETS, SSD_NAME, SSV_TYPES,
 
 @dataclass
 class DefaultExperiment:
-    """The SSD's DefaultExperiment, with the step and output interval of our annotation."""
+    """The SSD's DefaultExperiment, with the step, the output interval and the largest stable
+    macro step of the coupled system (None: not given, as in a third-party SSP) of our annotation."""
     start_time: float | None = None
     stop_time: float | None = None
     step: float | None = None
     output_interval: float | None = None
+    max_stable_step: float | None = None
 
 
 @dataclass
@@ -326,7 +328,8 @@ def _experiment(root, where) -> DefaultExperiment:
         if a.get("type") != ANNOTATION_TYPE:
             continue
         for child in a:
-            for attr, key in (("stepSize", "step"), ("outputInterval", "output_interval")):
+            for attr, key in (("stepSize", "step"), ("outputInterval", "output_interval"),
+                              ("maxStableStep", "max_stable_step")):
                 if child.get(attr) is not None:
                     setattr(ex, key, _float(child.get(attr), where, f"DefaultExperiment annotation {attr}"))
     return ex

@@ -28,11 +28,13 @@ def _literal(value, vtype: str) -> tuple[str, str]:
 
 
 def write_ssp(path, name: str, system: SystemStructure, stop_time: float, step: float,
-              output_interval: float | None = None, description: str = "") -> Path:
+              output_interval: float | None = None, description: str = "",
+              max_stable_step: float | None = None) -> Path:
     """An SSP 1.0 archive of a system: its FMUs under resources/, one component per instance
     with every output and every connected input as a connector, the connections (port maps as
     ssc:LinearTransformation), the start values as inline parameter bindings and a default
-    experiment from 0 to stop_time with the step (and output interval) as an annotation."""
+    experiment from 0 to stop_time with the step (and output interval, and the largest macro
+    step with which the coupled system is stable, when given) as an annotation."""
     path = Path(path)
     root = etree.Element(qualified("ssd", "SystemStructureDescription"),
                          nsmap={k: NS[k] for k in ("ssc", "ssd", "ssv")},
@@ -93,6 +95,8 @@ def write_ssp(path, name: str, system: SystemStructure, stop_time: float, step: 
                            stepSize=repr(float(step)))
     if output_interval is not None:
         exp.set("outputInterval", repr(float(output_interval)))
+    if max_stable_step is not None:
+        exp.set("maxStableStep", repr(float(max_stable_step)))
     errors = validate(root)
     if errors:                                   # a defect of this writer, not of the user's input
         raise RuntimeError(f"written SSD is not valid SSP 1.0: {errors[0]}")

@@ -15,7 +15,8 @@ from .values import set_scenario_key
 DEFAULT_STEP = 1e-3
 # Largest macro step with which dlc_80 still runs stable and unclipped (measured,
 # docs/numerics.md): the contact + wheel + rack coupling across FMUs (interpretation H3).
-# The FMUs refuse longer steps themselves.
+# A limit of the coupled system: each FMU alone takes a longer step in internal substeps, so it
+# is enforced here and, for an exported SSP, by cosim simulate (maxStableStep in the SSD).
 MAX_STABLE_STEP = MAX_STEP
 COLUMNS_ESTIMATE = 40           # recorded columns: our FMUs have 27; room for a swapped vehicle (runner/limits.py)
 

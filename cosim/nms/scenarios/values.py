@@ -8,7 +8,7 @@ import math
 import re
 from pathlib import Path
 
-from nms_models.driver import CHOICES
+from nms_models.driver import CHOICES, INTERNAL_COPY
 from nms_models.parameter_sets import PARAMETER_SETS
 from nms_models.parameters import BY_NAME
 from nms_models.road import NAMED_ROADS, read_csv_points
@@ -125,8 +125,9 @@ def set_parameter(sc, inst: str, key: str, value, where: str, fieldname: str, ba
 
 
 def check_bounds(key: str, value: float, where: str, fieldname: str):
-    """A number against the min / max of its parameter in nms_models/parameters.py (none: any)."""
-    p = BY_NAME.get(key)
+    """A number against the min / max of its parameter in nms_models/parameters.py (none: any),
+    the driver's im_* copies against their plant parameter's."""
+    p = BY_NAME.get(key) or INTERNAL_COPY.get(key)
     if p is None:
         return
     if p.min is not None and p.min_exclusive and not value > p.min:

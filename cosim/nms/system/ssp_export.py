@@ -22,6 +22,7 @@ from ...master.model_description import ModelDescription
 from ...master.ssp import write_ssp
 from ...runner.outputs import usable_folder
 from ..scenarios import Scenario
+from ..scenarios.numerics import MAX_STABLE_STEP
 from . import build
 
 # The codes of the FMUs' <name>_enum parameters (0 = as the String says), used when the model
@@ -76,8 +77,11 @@ def export(sc: Scenario, ssp: Path, fmu_dir: Path = build.DEFAULT_FMU_DIR) -> di
     usable_folder(Path(ssp).parent, "--ssp", "folder for the SSP", field=str(ssp))
     if Path(ssp).is_dir():
         raise UserError("--ssp", str(ssp), "is a folder", "give the path of the .ssp file to write")
+    # the coupled system's stable limit travels with it: cosim simulate refuses a longer step
+    # (each FMU alone takes any step, in internal substeps: docs/numerics.md)
     write_ssp(ssp, sc.name, system, sc.experiment.duration, h, interval,
-              description=f"{sc.experiment.description} (thesis {sc.experiment.thesis})")
+              description=f"{sc.experiment.description} (thesis {sc.experiment.thesis})",
+              max_stable_step=MAX_STABLE_STEP)
     return {"ssp": str(ssp), "scenario": sc.name, "stop_time": sc.experiment.duration, "step": h,
             "output_interval": interval, "enum_twins": twins,
             "bindings": sum(len(i.start_values) for i in system.instances.values())}

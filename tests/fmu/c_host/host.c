@@ -11,6 +11,8 @@
  * FMU in a thread of its own (instantiated in the main thread, as hosts with worker pools do).
  * Output lines: "ID value [value value]" with %.17g; on stderr the time of the first FMU's
  * load + instantiate + initialise (which starts Python). Exit 0 on success, 1 on a failed call.
+ * The environment variable HOST_START="ID:VR=VALUE[,ID:VR=VALUE...]" sets Real start values of
+ * the FMU ID (fmi2SetReal after fmi2SetupExperiment, before fmi2EnterInitializationMode).
  */
 #include <dlfcn.h>
 #include <math.h>
@@ -90,11 +92,32 @@ static void load(Fmu *f, const char *dir) {
     f->free_instance = symbol(f, "fmi2FreeInstance");
 }
 
+static void set_starts(Fmu *f, fmi2Component c) {
+    const char *spec = getenv("HOST_START");
+    if (!spec) return;
+    char *copy = strdup(spec), *save = NULL;
+    size_t n = strlen(f->id);
+    for (char *item = strtok_r(copy, ",", &save); item; item = strtok_r(NULL, ",", &save)) {
+        unsigned vr;
+        double value;
+        if (strncmp(item, f->id, n) != 0 || item[n] != ':') continue;
+        if (sscanf(item + n + 1, "%u=%lf", &vr, &value) != 2) {
+            fprintf(stderr, "HOST_START: cannot read '%s' (ID:VR=VALUE)\n", item);
+            exit(2);
+        }
+        fmi2ValueReference r = vr;
+        fmi2Real x = value;
+        check(f->set_real(c, &r, 1, &x), f, "fmi2SetReal of a start value");
+    }
+    free(copy);
+}
+
 static fmi2Component start(Fmu *f) {
     fmi2Component c = f->instantiate(f->id, fmi2CoSimulation, f->guid, f->resources, &callbacks,
                                      fmi2False, fmi2False);
     if (!c) { fprintf(stderr, "%s: fmi2Instantiate failed\n", f->id); exit(1); }
     check(f->setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0), f, "fmi2SetupExperiment");
+    set_starts(f, c);
     check(f->enter_init(c), f, "fmi2EnterInitializationMode");
     check(f->exit_init(c), f, "fmi2ExitInitializationMode");
     return c;

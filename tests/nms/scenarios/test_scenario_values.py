@@ -2,45 +2,59 @@
 import pytest
 
 from nms_models import parameters
-from nms_models.driver import CHOICES
+from nms_models.driver import CHOICES, INTERNAL_COPY
 
 from cosim.nms.scenarios import Scenario
 from cosim.nms.scenarios.signals import SHAPE_FIELDS
 
 BOUNDED = {name: p for name, p in parameters.BY_NAME.items() if p.min is not None or p.max is not None}
 INSTANCE_OF = {**{k: "vehicle" for k in parameters.VEHICLE}, **{k: "steering" for k in parameters.STEERING},
-               **{k: "driver" for k in (*parameters.DRIVER, *parameters.PREVIEW)}}
+               **{k: "driver" for k in (*parameters.DRIVER, *parameters.PREVIEW, *INTERNAL_COPY)}}
 
 
-def test_the_bounds_are_those_the_checks_had_before_they_moved_into_the_table():
-    positive = {k for k, p in BOUNDED.items() if p.min_exclusive}
-    non_negative = {k for k, p in BOUNDED.items() if not p.min_exclusive and p.max is None}
-    unit_interval = {k for k, p in BOUNDED.items() if p.max is not None}
+def test_the_bounds_of_the_table_are_those_of_physics():
+    """Interpretation C9: positive, non-negative, a level, E <= 1, at least one stage; only the
+    lane-change course's start is unbounded (the FMUs refuse non-finite values there too)."""
+    positive = {k for k, p in BOUNDED.items() if p.min == 0 and p.min_exclusive}
+    non_negative = {k for k, p in BOUNDED.items() if p.min == 0 and not p.min_exclusive and p.max is None}
+    unit_interval = {k for k, p in BOUNDED.items() if (p.min, p.max) == (0, 1)}
     assert positive == {"vx", "m", "Iz", "a", "b", "J_s", "m_r", "r_swr", "i_sw", "e", "J_arm", "T_limit", "f_act",
-                        "f_butterworth", "tau_visual", "n_visual_stages", "K_cont", "beta_act", "vehicle_length"}
-    assert non_negative == {"b_sw", "k_s", "b_s", "b_r", "K_assist", "C_f", "C_r", "u_spin", "T_prev", "tau_spin",
-                            "tau_gto", "tau_corr", "B_cont", "pac_D", "vehicle_width"}
-    assert unit_interval == {"u_cc"}
-    assert all(p.min == 0 for p in BOUNDED.values()) and all(p.max in (None, 1) for p in BOUNDED.values())
+                        "f_butterworth", "tau_visual", "tau_proprio", "K_cont", "beta_act", "vehicle_length"}
+    assert non_negative == {"b_sw", "k_s", "b_s", "b_r", "K_assist", "C_f", "C_r", "T_prev", "tau_spin",
+                            "tau_gto", "tau_corr", "B_cont", "pac_B", "pac_C", "pac_D", "vehicle_width", "K_gto",
+                            "K_int_relax", "B_int_relax", "K_int_tensed", "B_int_tensed", "K_p_relax", "K_v_relax",
+                            "K_p_tensed", "K_v_tensed", "P_corr", "I_corr", "D_corr", "K_brain_original",
+                            "K_servo", "B_servo", "P_y", "P_psi"}
+    assert unit_interval == {"u_cc", "u_spin"}
+    others = {k: (p.min, p.max, p.min_exclusive) for k, p in BOUNDED.items()
+              if k not in positive | non_negative | unit_interval}
+    assert others == {"pac_E": (None, 1.0, False), "n_visual_stages": (1.0, None, False)}
+    assert set(parameters.BY_NAME) - set(BOUNDED) == {"road_x_start"}
 
 
 def test_every_default_lies_within_its_bounds():
     for name, p in BOUNDED.items():
-        assert p.value > p.min if p.min_exclusive else p.value >= p.min, name
+        assert p.min is None or (p.value > p.min if p.min_exclusive else p.value >= p.min), name
         assert p.max is None or p.value <= p.max, name
+        assert p.admits(p.value), name
 
 
 def _bad_values(p):
     """(value, the problem's start, the fix) for each bound of a table entry."""
-    if p.min_exclusive:
+    if p.min == 0 and p.min_exclusive:
         yield 0.0, "must be > 0, got 0", "give a physical, positive value"
-    else:
+    elif p.min == 0:
         yield -1.0, "must be >= 0, got -1", "give a non-negative value"
-    if p.max is not None:
+    elif p.min is not None:
+        yield p.min - 0.5, f"must be >= {p.min:g}, got {p.min - 0.5:g}", f"give a value of at least {p.min:g}"
+    if (p.min, p.max) == (0, 1):
         yield 1.5, "must be in [0, 1], got 1.5", "give a level from 0 to 1"
+    elif p.max is not None:
+        yield p.max + 0.5, f"must be in [-inf, {p.max:g}], got {p.max + 0.5:g}", f"give a value from -inf to {p.max:g}"
 
 
-CASES = [(name, value, problem, fix) for name, p in BOUNDED.items() for value, problem, fix in _bad_values(p)]
+CASES = [(name, value, problem, fix) for name, p in {**BOUNDED, "im_m": INTERNAL_COPY["im_m"]}.items()
+         for value, problem, fix in _bad_values(p)]
 
 
 @pytest.mark.parametrize("name, value, problem, fix", CASES, ids=[f"{c[0]}={c[1]}" for c in CASES])
@@ -54,8 +68,8 @@ def test_each_bound_of_the_table_is_checked_in_the_file_and_in_set(scenario_file
     assert (err.where, err.field, err.problem) == ("--set", f"{inst}.{name}", problem)
 
 
-@pytest.mark.parametrize("name, value", [("u_cc", 0.0), ("u_cc", 1.0), ("b_r", 0.0), ("K_gto", -3.0),
-                                         ("u_spin", 2.0)])
+@pytest.mark.parametrize("name, value", [("u_cc", 0.0), ("u_cc", 1.0), ("b_r", 0.0), ("pac_E", -3.0),
+                                         ("u_spin", 1.0), ("n_visual_stages", 1.0), ("road_x_start", -5.0)])
 def test_values_on_or_without_a_bound_pass(load_text, name, value):
     inst = INSTANCE_OF[name]
     assert load_text(f"[{inst}]\n{name} = {value}\n").parameters.values[inst][name] == value

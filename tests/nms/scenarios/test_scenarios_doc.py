@@ -18,7 +18,7 @@ def _bounds(p):
     if p.min is None and p.max is None:
         return "any"
     if p.max is not None:
-        return f"[{p.min:g}, {p.max:g}]"
+        return f"<= {p.max:g}" if p.min is None else f"[{p.min:g}, {p.max:g}]"
     return f"> {p.min:g}" if p.min_exclusive else f">= {p.min:g}"
 
 
