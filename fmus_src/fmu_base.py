@@ -11,8 +11,9 @@ Beyond pythonfmu's defaults (docs/importing.md):
   histories, the current time), deep-copied on get and set, pickled for serialisation;
 - ``check_parameters`` refuses, at fmi2ExitInitializationMode, a parameter outside the bounds of
   the parameter table (which build_fmus.py declares as min / max);
-- ``stepper_for`` refuses a communication step the models are not validated for and
-  ``check_outputs`` an output that is not finite, both as a logged error, never status OK.
+- ``stepper_for`` refuses a communication step that is not a positive finite number,
+  ``step_in_substeps`` takes one above the models' limit as internal substeps, and
+  ``check_outputs`` refuses an output that is not finite: each refusal a logged error, never OK.
 """
 from __future__ import annotations
 
