@@ -106,6 +106,10 @@ def main(argv=None):
     sys.path.insert(0, str(HERE))
     import bench_cosim
     source_hash = bench_cosim.check_build(fmu_dir)
+    # Each FMU file is extracted once per content, by the first process that loads it (master/slave.py):
+    # a fresh build's extraction must not land in only one of a configuration's two counted runs.
+    subprocess.run([sys.executable, __file__, "--child", "ours", "--steps", "1", "--fmus", str(fmu_dir)],
+                   cwd=ROOT, check=True)
     per_step = {}
     print(f"dlc_80 at {STEP * 1e3:g} ms, {args.steps} steps counted; FMUs {fmu_dir} (source hash {source_hash})")
     for config in args.only or CONFIGS:
