@@ -4,8 +4,10 @@ The top layer: it reads arguments and calls down into the studies (sweep, optimi
 normalised costs), the NMS set-up (scenarios, one run) and the FMU build.
 
 Exit codes: 0 ok, 2 bad input (one line on stderr naming the file or flag, the field and the
-fix, nothing run, no earlier output touched), 3 uncontrollable, 4 failed, 128 + N for signal N
-(130 SIGINT, 143 SIGTERM: results so far kept, marked interrupted)."""
+fix, nothing run, no earlier output touched), 3 uncontrollable, 4 failed (also a run beyond
+--timeout), 128 + N for signal N (130 SIGINT, 143 SIGTERM: results so far kept, marked
+interrupted). A run that hangs inside an FMU call is ended too, GRACE_SECONDS after the signal
+or the timeout, by the watchdog (cosim/interrupt.py; _hung below)."""
 from __future__ import annotations
 
 import argparse
@@ -47,6 +49,23 @@ def _folder(text: str) -> str:
     return text
 
 
+MAX_TIMEOUT = 30 * 86400.0        # 30 days: beyond it, leave --timeout out
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not 0 < value <= MAX_TIMEOUT:
+        raise argparse.ArgumentTypeError(f"must be > 0 and at most {MAX_TIMEOUT:g} s (30 days), got {text}")
+    return value
+
+
+TIMEOUT_HELP = ("[s] wall time the command may take; beyond it the run ends as failed (exit 4), its results so "
+                "far kept, also when an FMU call does not return")
+
+
 def main(argv=None) -> int:
     parser = _Parser(prog="cosim", description="NMS driver co-simulation")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -64,6 +83,7 @@ def main(argv=None) -> int:
     r.add_argument("--no-plots", action="store_true")
     r.add_argument("--allow-large", action="store_true",
                    help="run even beyond the size limits that refuse an absurd run before it starts")
+    r.add_argument("--timeout", type=_seconds, default=None, help=TIMEOUT_HELP)
     idf = sub.add_parser("identify", help="the equivalent linear bicycle of your vehicle FMU, for the driver")
     idf.add_argument("--vehicle", required=True, help="TOML mapping of your own vehicle FMU (cosim run --vehicle)")
     idf.add_argument("--speed", type=float, default=None,
@@ -92,10 +112,12 @@ def main(argv=None) -> int:
     sm.add_argument("--output-interval", type=float, default=None, help="recording interval [s]")
     sm.add_argument("--out", type=_folder, default=None, help="output directory (default results/NAME-OF-THE-SSP)")
     sm.add_argument("--allow-large", action="store_true", help="run even beyond the size limits")
+    sm.add_argument("--timeout", type=_seconds, default=None, help=TIMEOUT_HELP)
     args = parser.parse_args(argv)
     with interrupt.handled():
         try:
-            return _checked(args)
+            with interrupt.watchdog(_hung, timeout=getattr(args, "timeout", None)):
+                return _checked(args)
         except interrupt.Interrupted as sig:
             kept = "the finished runs are in the run cache: the same command resumes" \
                 if args.command in ("sweep", "optimize", "report") else "nothing was run"
@@ -131,11 +153,18 @@ def _batch(args):
 
 
 def _dispatch(args) -> int:
-    from .runner.outputs import OutputFolder, dumps
+    from .runner.outputs import OutputFolder, dumps, writable_folder
     if args.command == "build":
+        from .master import UserError
+        out = writable_folder(Path(args.out) if args.out else resources.default_fmu_dir(), "--out", "folder for the FMUs")
         sys.path.insert(0, str(resources.ROOT))      # build_fmus.py beside cosim/ (clone or site-packages)
         import build_fmus
-        for fmu in build_fmus.build(Path(args.out) if args.out else resources.default_fmu_dir()):
+        try:
+            fmus = build_fmus.build(out)
+        except OSError as err:                       # e.g. the disk filled up while the FMUs were written
+            raise UserError("--out", str(out), f"cannot write the FMUs: {err.strerror or err}",
+                            "give a folder for the FMUs on a file system with room you can write to") from None
+        for fmu in fmus:
             print(fmu)
         return 0
     if args.command == "simulate":
@@ -231,12 +260,41 @@ def _warn_uncached(n: int):
               "they are in the output but will be computed again next time", file=sys.stderr)
 
 
+def _hung(where: tuple, signum: int | None):
+    """The watchdog's end of a command whose main thread stays in one FMU call after a signal
+    (signum) or the timeout (None): the runs in progress abandoned (their partial results
+    committed), one line, the exit code, and the process ends at once (os._exit: the FMU call
+    never returns)."""
+    hang = f"{where[0]}.{where[1]}"
+    ended = interrupt.abandon(hang)                                  # innermost run first
+    t = next((t for t, _ in ended if t is not None), None)
+    folder = next((f for _, f in reversed(ended) if f is not None), None)
+    kept = f"(partial results in {folder})" if folder is not None else \
+        "(nothing written: the earlier results, if any, are left as they were)"
+    at = f"at t = {t:.3f} s; " if t is not None else ""
+    late = f"({at}it did not return within {interrupt.GRACE_SECONDS:g} s"
+    if signum is None:
+        line, code = f"cosim: failed: timeout after {interrupt.STATE.timeout:g} s in {hang} {late}) {kept}", 4
+    else:
+        sig = interrupt.Interrupted(signum)
+        line, code = f"cosim: interrupted by {sig.name} in {hang} {late} of the signal) {kept}", sig.exit_code
+    try:
+        sys.stdout.flush()
+        print(line, file=sys.stderr, flush=True)
+    finally:
+        os._exit(code)
+
+
 def _outcome(summary: RunSummary, out: Path) -> int:
     """The exit code of one run, and for anything but ok one line on what happened and where
     its results are."""
     where = f"(partial results in {out})" if summary.written else \
         f"(nothing to show: the earlier results in {out}, if any, are left as they were)"
-    if interrupt.STATE.pending is not None:
+    if interrupt.STATE.pending == interrupt.TIMEOUT and summary.ok:     # e.g. in its reference run
+        print(f"cosim: failed: timeout after {interrupt.STATE.timeout:g} s (--timeout), after the run was "
+              f"complete {where.replace('partial ', '')}", file=sys.stderr)
+        return Status.FAILED.exit_code()
+    if interrupt.STATE.pending not in (None, interrupt.TIMEOUT):
         sig = interrupt.Interrupted(interrupt.STATE.pending)
         done = "after the run was complete" if summary.ok else f"at t = {summary.t_end or 0.0:.3f} s"
         where = where.replace("partial ", "") if summary.ok else where

@@ -55,8 +55,10 @@ def _compile_exchange(system, slaves, manipulators):
     into constants): the exchange is most of the master's own time per macro step, and a loop
     over link tuples costs twice as much. Every output read is checked finite (one C-level sum
     per FMU): a NaN must stop the run naming the FMU that produced it, not the one it reaches.
+    FMU_CALLS maps each line that calls an FMU to (instance, call), for execution.fmu_call_of.
     """
-    env = {"FmuCallFailed": FmuCallFailed, "non_finite": non_finite, "INF": _INF}
+    calls = {}
+    env = {"FmuCallFailed": FmuCallFailed, "non_finite": non_finite, "INF": _INF, "FMU_CALLS": calls}
     lines = ["def exchange(t):"]
     sources = {}                                   # slave -> [fmu output]
     for c in system.connections:
@@ -69,6 +71,7 @@ def _compile_exchange(system, slaves, manipulators):
         env[f"get{i}"], env[f"c{i}"] = raw(fmu, "fmi2GetReal"), fmu.component
         env[f"vr{i}"], env[f"b{i}"], n = slaves[name].real_io(names)
         env[f"names{i}"] = [system.instances[name].port_of_variable(v) for v in names]
+        calls[len(lines) + 1] = (name, "fmi2GetReal")
         lines.append(f"    if (s := get{i}(c{i}, vr{i}, {n}, b{i})) > 1: raise FmuCallFailed('{name}', 'fmi2GetReal', s)")
         lines.append(f"    if not -INF < sum(b{i}) < INF: non_finite('{name}', names{i}, b{i}, t)")
     terms = {}                                     # (slave, fmu input) -> [expression]
@@ -92,6 +95,7 @@ def _compile_exchange(system, slaves, manipulators):
         env[f"set{i}"], env[f"d{i}"] = raw(fmu, "fmi2SetReal"), fmu.component
         env[f"wr{i}"], env[f"w{i}"], n = slaves[name].real_io([var for var, _ in items])
         lines += [f"    w{i}[{k}] = {expr}" for k, (_, expr) in enumerate(items)]
+        calls[len(lines) + 1] = (name, "fmi2SetReal")
         lines.append(f"    if (s := set{i}(d{i}, wr{i}, {n}, w{i})) > 1: raise FmuCallFailed('{name}', 'fmi2SetReal', s)")
     if len(lines) == 1:
         lines.append("    pass")

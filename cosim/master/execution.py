@@ -271,3 +271,40 @@ class Execution:
         for (instance, port), variable, x in zip(ports, variables, values):
             if not math.isfinite(x):
                 non_finite(instance, [(port, variable)], [x], self.time)
+
+
+_DO_STEP = FixedStepAlgorithm.do_step.__code__
+_SAMPLE = next(c for c in Execution._sampler.__code__.co_consts if getattr(c, "co_name", None) == "sample")
+
+
+def fmu_call_of(frame) -> tuple[str, str] | None:
+    """The FMU call a thread is in, from its frame (sys._current_frames()) outwards: (instance,
+    FMI function), or None when it is in none of an execution's FMU calls. Read from the frames'
+    code and locals alone (nothing is recorded while a run goes on): the algorithm's step, the
+    exchange's generated lines (its FMU_CALLS), the sampler, and fmpy's calls (instantiation,
+    initialisation, states, termination)."""
+    found = fmu_call_in(frame)
+    return found[1:] if found is not None else None
+
+
+def fmu_call_in(frame):
+    """(the frame that makes the FMU call, instance, FMI function) or None: fmu_call_of with the
+    frame, whose identity tells one call from the next (a pythonfmu FMU's own Python frames
+    change inside one call)."""
+    while frame is not None:
+        code = frame.f_code
+        if code is _DO_STEP:
+            return frame, frame.f_locals.get("name"), "fmi2DoStep"
+        if code.co_filename == "<exchange>":
+            call = frame.f_globals.get("FMU_CALLS", {}).get(frame.f_lineno)
+            return (frame, *call) if call is not None else None
+        if code is _SAMPLE:
+            local = frame.f_locals
+            execution, comp = local.get("self"), local.get("comp")
+            names = [n for n, s in getattr(execution, "slaves", {}).items() if s.fmu is not None and s.fmu.component is comp]
+            return frame, (names[0] if names else "?"), "fmi2GetReal"
+        if code.co_name == "_call" and "fmpy" in code.co_filename:
+            local = frame.f_locals
+            return frame, getattr(local.get("self"), "instanceName", "?"), local.get("fname", "?")
+        frame = frame.f_back
+    return None

@@ -27,7 +27,9 @@ class ModelDescription:
         the path came from and the field that named it."""
         fmu_path = Path(fmu_path)
         if not fmu_path.is_file():
-            raise UserError(where, field, f"FMU not found: {fmu_path}", "run 'cosim build' or give the right path")
+            why = "FMU not found" if not fmu_path.exists() else \
+                "is a folder, not an FMU file" if fmu_path.is_dir() else "is not a regular file (a FIFO, socket or device)"
+            raise UserError(where, field, f"{why}: {fmu_path}", "run 'cosim build' or give the right path")
         try:
             st = fmu_path.stat()
             model = _read(str(fmu_path.resolve()), st.st_mtime_ns, st.st_size)

@@ -8,6 +8,8 @@ import os
 import shutil
 import tempfile
 import time
+import zipfile
+import zlib
 from pathlib import Path
 
 from fmpy import extract
@@ -119,6 +121,11 @@ class Slave:
         self.name = name
         self.model = ModelDescription.read(fmu_path, where, f"{name}.fmu")
         self.path, self.md, self.variables = self.model.path, self.model.md, self.model.variables
+        try:                 # extracted now, before any run starts: a damaged archive is bad input
+            _unzipped(self.path)
+        except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, OSError) as err:
+            raise UserError(str(self.path), "fmu", f"cannot extract the FMU ({type(err).__name__}: {err})",
+                            "give an intact FMU (for ours: cosim build)") from None
         self.fmu = None
         self.healthy = True          # False once an FMI call of this instance failed
         self.messages: list[tuple[int, str]] = []

@@ -76,6 +76,24 @@ def usable_folder(path: Path, where: str, what: str = "output folder", field: st
     return path
 
 
+def writable_folder(path: Path, where: str, what: str = "output folder") -> Path:
+    """usable_folder, and a file can be written into it (a folder of /proc or /sys, a read-only
+    or full file system cannot hold one), or a UserError naming where and the folder."""
+    path = usable_folder(path, where, what)
+    probe = path / f".cosim-probe.{os.getpid()}"
+    try:
+        probe.write_bytes(b"probe")
+    except OSError as err:
+        raise UserError(where, str(path), f"cannot hold files: {err.strerror or err}",
+                        f"give a {what} on a file system you can write to (not under /proc or /sys)") from None
+    finally:
+        try:
+            probe.unlink()
+        except OSError:
+            pass
+    return path
+
+
 class OutputFolder:
     """See the module docstring. where: the flag or file that named the folder (for errors);
     owned: the names (or glob patterns) a command of this kind writes, removed as stale when an
@@ -91,6 +109,11 @@ class OutputFolder:
     def __enter__(self):
         usable_folder(self.path, self.where)
         lock = self.path / LOCK
+        for own in (lock, self.path / MANIFEST):    # cosim's own files: a folder or FIFO there is damage
+            if (own.exists() or own.is_symlink()) and not own.is_file():
+                raise UserError(self.where, str(own), "is not a regular file, but cosim keeps its "
+                                f"{'lock' if own == lock else 'list of the files it wrote'} there",
+                                "remove it (cosim writes it anew), or give another output folder")
         while True:
             fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
             try:
@@ -114,7 +137,10 @@ class OutputFolder:
         os.write(fd, str(os.getpid()).encode())
         self._lock_fd = fd
         for old in self.path.glob(STAGING + "*"):   # left by a killed command: we hold the lock
-            shutil.rmtree(old, ignore_errors=True)
+            if old.is_dir() and not old.is_symlink():
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                old.unlink(missing_ok=True)
         self.staging = self.path / f"{STAGING}{os.getpid()}"
         self.staging.mkdir()
         return self

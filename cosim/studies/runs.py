@@ -213,7 +213,9 @@ def reference_costs(sc: scenarios.Scenario, fmu_dir: Path, vehicle: str | None =
 
 
 class RunCache:
-    """One JSON file per run result, named by its key."""
+    """One JSON file per run result, named by its key, with the sha256 of the result it holds:
+    an entry that is not exactly what put() wrote (truncated, edited, another file's bytes, the
+    metrics lost) is a miss and is computed again."""
 
     def __init__(self, directory: Path, where: str = "--cache"):
         self.dir = usable_folder(directory, where, "cache folder")
@@ -223,10 +225,14 @@ class RunCache:
         """The cached result, or None when absent, unreadable or not of a result's shape."""
         path = self.dir / f"{key}.json"
         try:
+            if not path.is_file():             # absent, or a folder or a FIFO (which would block) in its place
+                return None
             hit = json.loads(path.read_text())
         except (OSError, ValueError):
             return None
-        ok = isinstance(hit, dict) and hit.get("status") in CACHEABLE and isinstance(hit.get("metrics"), dict) \
+        if not isinstance(hit, dict) or hit.pop("sha256", None) != _digest(hit):
+            return None
+        ok = hit.get("status") in CACHEABLE and isinstance(hit.get("metrics"), dict) \
             and isinstance(hit.get("message", ""), str)
         return hit if ok else None
 
@@ -235,17 +241,24 @@ class RunCache:
         when the cache cannot be written (the result itself stays valid)."""
         if result.get("status") not in CACHEABLE:
             return False
+        if interrupt.STATE.pending == interrupt.TIMEOUT:      # a run --timeout cut decided nothing
+            return False
         path = self.dir / f"{key}.json"
         tmp = self.dir / f".{key}.{os.getpid()}.{threading.get_ident()}.tmp"
         try:
             if path.is_dir():                     # not ours to keep: an entry has this name
                 shutil.rmtree(path)
-            tmp.write_text(dumps(result))
+            tmp.write_text(dumps({**result, "sha256": _digest(result)}))
             os.replace(tmp, path)
         except OSError:
             tmp.unlink(missing_ok=True)
             return False
         return True
+
+
+def _digest(result: dict) -> str:
+    """The sha256 of a result as its JSON text (sorted keys): the same after a round trip."""
+    return hashlib.sha256(dumps(result, sort_keys=True).encode()).hexdigest()
 
 
 class Batch:

@@ -124,8 +124,8 @@ def test_list_names_every_scenario(capsys):
     (GOOD + "duration = [\n", ("user.toml", "TOML", "malformed")),
     (GOOD + "colour = 3\n", ("user.toml", "scenario.colour", "unknown key")),
     (GOOD.replace("duration = 0.3", 'duration = "long"'), ("user.toml", "scenario.duration", "expected float")),
-    (GOOD + "[vehicle]\nm = -1700.0\n", ("user.toml", "vehicle.m", "> 0")),
-    (GOOD + "[vehicle]\nvx = 0.0\n", ("user.toml", "vehicle.vx", "> 0")),
+    (GOOD + "[vehicle]\nm = -1700.0\n", ("user.toml", "vehicle.m", "[1, 100000] kg")),
+    (GOOD + "[vehicle]\nvx = 0.0\n", ("user.toml", "vehicle.vx", "[0.1, 100] m/s")),
     (GOOD.replace("duration = 0.3", "duration = 0.3\nstep = -0.001"), ("scenario.step", "> 0")),
     (GOOD + "[driver]\nu_cx = 0.5\n", ("user.toml", "driver.u_cx", "no variable", "u_cc")),
     (GOOD + "[driver]\nu_cc = \"high\"\n", ("user.toml", "driver.u_cc", "not a Real")),
@@ -146,7 +146,7 @@ def test_bad_scenario_is_one_line_naming_file_field_and_fix(capsys, tmp_path, fm
     (["--step", "-0.001"], ("--step", "> 0")),
     (["--step", "0.02"], ("--step", "largest stable step")),
     (["--set", "driver.u_cc"], ("--set", "INSTANCE.PARAM=VALUE")),
-    (["--set", "vehicle.m=-3"], ("--set", "vehicle.m", "> 0")),
+    (["--set", "vehicle.m=-3"], ("--set", "vehicle.m", "[1, 100000] kg")),
 ])
 def test_bad_command_line_is_one_line(capsys, tmp_path, fmu_dir, args, fragments):
     code, _, err = run_cli(capsys, "run", "dlc_80", "--out", str(tmp_path / "o"), "--fmus", str(fmu_dir), *args)

@@ -259,15 +259,20 @@ def test_fault_kind_out_of_range_is_refused_by_the_fmu(c_vehicle, fmu_dir, tmp_p
 
 # -- numpy warnings inside our FMUs: into summary.json, not onto stderr -------------------------
 
-def test_numpy_warning_inside_an_fmu_goes_to_the_summary_not_stderr(c_vehicle, fmu_dir, tmp_path, capsys):
-    """A visual delay of 1e-300 s makes the Erlang lag's rate n/tau ~ 6e300: DriverNMS's first
-    fmi2DoStep discretises it (lti.RampHoldDiscretisation -> linalg.expm -> balance_scaling ->
-    np.linalg.norm), and numpy warns 'overflow encountered in dot' inside the FMU's Python code."""
-    folder, fmu = c_vehicle
+def test_numpy_warning_inside_an_fmu_goes_to_the_summary_not_stderr(tmp_path, capsys):
+    """An FMU whose Python code makes numpy overflow in every step (the trivial FMU Warner, run
+    with cosim simulate: no value of our FMUs' plausible ranges makes numpy warn, and a visual
+    delay of 1e-300 s, which once did, is refused before the run, interpretation C10): numpy's
+    RuntimeWarning goes into summary.json, never onto stderr."""
+    from cosim.master import Instance, SystemStructure
+    from cosim.master.ssp.write import write_ssp
+    from trivial_fmus import build as build_trivial
+    (tmp_path / "fmus").mkdir()
+    fmus = build_trivial(tmp_path / "fmus", ["Warner"])
+    ssp = write_ssp(tmp_path / "warner.ssp", "warner", SystemStructure({"warner": Instance("warner", fmus["Warner"], {})},
+                                                                       ()), stop_time=0.1, step=0.01)
     out = tmp_path / "out"
-    code = cli.main(["run", "dlc_80", "--vehicle", str(_fault_mapping(folder, fmu, NONE)), "--fmus", str(fmu_dir),
-                     "--out", str(out), "--no-plots", "--set", f"scenario.duration={CLEAN_DURATION!r}",
-                     "--set", "driver.tau_visual=1e-300"])
+    code = cli.main(["simulate", str(ssp), "--out", str(out)])
     err = capsys.readouterr().err
     assert "Warning" not in err, err
     assert code == 0, err

@@ -52,12 +52,16 @@ def test_fmpy_validation_is_clean(fmu_dir, model):
 
 
 @pytest.mark.parametrize("model, name, value, message", [
-    ("VehicleBicycle", "m", 0.0, "VehicleBicycle: m = 0 is outside (0, inf)"),
-    ("VehicleBicycle", "pac_E", 1.5, "VehicleBicycle: pac_E = 1.5 is outside (-inf, 1]"),
-    ("SteeringSystem", "e", -100.0, "SteeringSystem: e = -100 is outside (0, inf)"),
-    ("DriverNMS", "im_m", -1.0, "DriverNMS: im_m = -1 is outside (0, inf)"),
-    ("DriverNMS", "n_visual_stages", 0.4, "DriverNMS: n_visual_stages = 0.4 is outside [1, inf)"),
-    ("DriverNMS", "road_x_start", math.inf, "DriverNMS: road_x_start = inf is outside (-inf, inf)"),
+    ("VehicleBicycle", "m", 0.0, "VehicleBicycle: m = 0 is outside [1, 100000]"),
+    ("VehicleBicycle", "m", 1e-300, "VehicleBicycle: m = 1e-300 is outside [1, 100000]"),
+    ("VehicleBicycle", "vx", 1e12, "VehicleBicycle: vx = 1000000000000 is outside [0.1, 100]"),
+    ("DriverNMS", "P_psi", 1e300, "DriverNMS: P_psi = 1e+300 is outside [0, 1000]"),
+    ("VehicleBicycle", "pac_E", 1.5, "VehicleBicycle: pac_E = 1.5 is outside [-100, 1]"),
+    ("SteeringSystem", "e", -100.0, "SteeringSystem: e = -100 is outside [0.1, 10000]"),
+    ("DriverNMS", "im_m", -1.0, "DriverNMS: im_m = -1 is outside [1, 100000]"),
+    ("DriverNMS", "n_visual_stages", 0.4, "DriverNMS: n_visual_stages = 0.4 is outside [1, 50]"),
+    ("DriverNMS", "tau_visual", 1e-300, "DriverNMS: tau_visual = 1e-300 is outside [0.001, 5]"),
+    ("DriverNMS", "road_x_start", math.inf, "DriverNMS: road_x_start = inf is outside [-1000000, 1000000]"),
     ("DriverNMS", "u_spin", math.nan, "DriverNMS: u_spin = nan is outside [0, 1]"),
 ])
 def test_each_fmu_refuses_a_value_outside_its_bounds_naming_it(fmu_dir, model, name, value, message):

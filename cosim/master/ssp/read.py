@@ -78,7 +78,12 @@ def _extract(path: Path) -> Path:
                 if p.is_absolute() or ".." in p.parts:
                     raise UserError(str(path), member, "archive member points outside the archive",
                                     "give an SSP whose members are relative paths")
-            zf.extractall(target)
+            try:
+                zf.extractall(target)
+            except Exception as err:           # a damaged member (bad CRC, truncated data) or a full disk
+                shutil.rmtree(target, ignore_errors=True)
+                raise UserError(str(path), "file", f"cannot extract the archive ({type(err).__name__}: {err})",
+                                "give an intact .ssp archive (cosim export writes one)") from None
         _EXTRACTED[key] = target
     return _EXTRACTED[key]
 

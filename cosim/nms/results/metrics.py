@@ -1,6 +1,8 @@
 """Run metrics and the costs of thesis eq. (22)-(25) as interpreted in D9 (docs/interpretations.md)."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from nms_models import parameters
@@ -77,11 +79,16 @@ def compute(data: dict, road, status: str, e_setting, amplitude_window=None, con
 def normalised(m: dict, ref: dict) -> dict:
     """P, MW, PW and TOT (eq. 22b-26): a run's mean costs over its reference run's. Both PW use
     the reference run's co-contraction time factor e, as the thesis fixes e per condition
-    (Table 5); re-measuring e in every run would let its sampling noise decide PW optima."""
+    (Table 5); re-measuring e in every run would let its sampling noise decide PW optima. A
+    reference run without any cost (no disturbance, nothing to steer) gives no ratio: NaN."""
     e = ref["cocontraction_time_factor_e"]
     a, b, c = m["J_PW_terms"]
     ra, rb, rc = ref["J_PW_terms"]
-    out = {"P": m["J_P"] / ref["J_P"], "MW": m["J_MW"] / ref["J_MW"],
-           "PW": (a + 2 * e * b + e * e * c) / (ra + 2 * e * rb + e * e * rc)}
+    out = {"P": _ratio(m["J_P"], ref["J_P"]), "MW": _ratio(m["J_MW"], ref["J_MW"]),
+           "PW": _ratio(a + 2 * e * b + e * e * c, ra + 2 * e * rb + e * e * rc)}
     out["TOT"] = out["P"] + out["MW"] + out["PW"]
     return out
+
+
+def _ratio(x: float, reference: float) -> float:
+    return x / reference if reference != 0 else math.nan

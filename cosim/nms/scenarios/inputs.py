@@ -8,6 +8,12 @@ from .signals import OPTIONAL, SHAPE_FIELDS
 from .toml_checks import check_type, unknown_key
 
 POSITIVE_FIELDS = ("duration", "edge", "frequency", "taper", "f_start", "f_stop")
+# The largest |amplitude| (or |value| of a table) an input may have, by the unit of the input it
+# drives (interpretation C10): no driver, steering robot or road pushes harder, turns further or
+# faster. FRONT_AXLE_FORCE_UNIT: front_axle_force is a force; the FMU's declared unit for the rest.
+AMPLITUDE_LIMITS = {"N": 1e6, "N.m": 1e5, "rad": 100.0, "rad/s": 1e4, "m": 1e6, "m/s": 1e3, "m/s2": 1e4}
+DEFAULT_AMPLITUDE_LIMIT = 1e6        # an input of another unit, or of none
+FRONT_AXLE_FORCE_UNIT = "N"
 MEASURES = ("peak", "final")      # of ay: max |ay| over the amplitude window, or its mean over the last second
 
 
@@ -62,7 +68,23 @@ def check_input(entry, where, fieldname) -> dict:
     spec = {"target": target, "path": path, "shape": shape, "fields": fields}
     if calibrate:
         spec["calibrate"] = calibrate
+    if target == "front_axle_force":
+        check_amplitude(spec, FRONT_AXLE_FORCE_UNIT, where, fieldname)
     return spec
+
+
+def check_amplitude(spec: dict, unit: str | None, where: str, fieldname: str):
+    """The input's amplitude (a table's values) within AMPLITUDE_LIMITS of the unit it drives
+    (cosim/nms/system/build.py check_values gives the FMU's unit for an INSTANCE.INPUT target)."""
+    limit = AMPLITUDE_LIMITS.get(unit or "", DEFAULT_AMPLITUDE_LIMIT)
+    fields = spec["fields"]
+    values = [("value", v) for v in fields["value"]] if spec["shape"] == "table" else [("amplitude", fields["amplitude"])]
+    key, worst = max(values, key=lambda kv: abs(kv[1]))
+    if abs(worst) > limit:
+        unit_text = f" {unit}" if unit and unit != "1" else ""
+        raise UserError(where, f"{fieldname}.{key}", f"|{worst:g}|{unit_text} is more than the {limit:g}{unit_text} "
+                        f"an input to {spec['target']} may have", f"give at most {limit:g}{unit_text} (the plausible "
+                        "ranges, docs/interpretations.md C10)")
 
 
 def check_calibration(target_ay, measure, shape, where, fieldname):

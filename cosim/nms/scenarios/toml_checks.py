@@ -9,12 +9,21 @@ from pathlib import Path
 from ...master import UserError
 
 
+MAX_TEXT_BYTES = 64 * 2**20      # a scenario, study or mapping file beyond 64 MiB is no such file
+
+
 def read_text(path: Path, what: str, fix: str = "give an existing file or a name from 'cosim list'") -> str:
-    """A user's text file as str: UTF-8 (a BOM is accepted), anything else refused in one line."""
+    """A user's text file as str: UTF-8 (a BOM is accepted), anything else refused in one line;
+    only a regular file is read (a FIFO would block for ever, a device never end)."""
     path = Path(path)
     if path.is_dir():
         raise UserError(str(path), what, "is a folder, not a file", fix)
+    if path.exists() and not path.is_file():
+        raise UserError(str(path), what, "is not a regular file (a FIFO, socket or device)", "give a text file")
     try:
+        if path.stat().st_size > MAX_TEXT_BYTES:
+            raise UserError(str(path), what, f"is {path.stat().st_size / 2**20:.0f} MiB, more than the "
+                            f"{MAX_TEXT_BYTES // 2**20} MiB a text file of cosim may have", "give the right file")
         raw = path.read_bytes()
     except FileNotFoundError:
         raise UserError(str(path), what, "file not found", fix) from None

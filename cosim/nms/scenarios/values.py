@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import difflib
 import math
-import re
 from pathlib import Path
 
 from nms_models.driver import CHOICES, INTERNAL_COPY
@@ -16,7 +15,7 @@ from nms_models.vehicle import TYRE_MODELS
 
 from ...master import UserError
 from .listing import resolve
-from .toml_checks import check_type, unknown_key
+from .toml_checks import MAX_TEXT_BYTES, check_type, unknown_key
 
 # [scenario] key -> (part, type)
 SCENARIO_KEYS = {"name": ("experiment", str), "description": ("experiment", str), "thesis": ("experiment", str),
@@ -27,7 +26,30 @@ SCENARIO_KEYS = {"name": ("experiment", str), "description": ("experiment", str)
                  "internal_model_copy": ("parameters", str),
                  "reference": ("costs", str), "cocontraction_time_factor": ("costs", (str, float))}
 REQUIRED = ("name", "description", "thesis", "duration")
-NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}")   # a scenario name is a folder name: results/NAME
+MAX_NAME_BYTES = 255          # a scenario name is a folder name, results/NAME: a file system's limit
+
+
+def name_problem(name: str) -> str | None:
+    """Why `name` cannot be the folder results/NAME, or None: letters of any script, digits,
+    punctuation and inner spaces are fine; refused are path separators, NUL and every other
+    control or format character, "." and ".." and a leading "." (hidden) or "-" (an option),
+    white space at either end, and more than MAX_NAME_BYTES bytes in UTF-8."""
+    if not name:
+        return "is empty"
+    if "/" in name or "\\" in name:
+        return "holds a path separator"
+    bad = next((ch for ch in name if not (ch.isprintable() or ch == " ")), None)
+    if bad is not None:
+        return f"holds the unprintable character U+{ord(bad):04X}"
+    if name[0] in ".-":
+        return f"starts with '{name[0]}'"
+    if name != name.strip():
+        return "starts or ends with white space"
+    if len(name.encode("utf-8")) > MAX_NAME_BYTES:
+        return f"is {len(name.encode('utf-8'))} bytes in UTF-8, more than a folder name's {MAX_NAME_BYTES}"
+    return None
+
+
 ANALYSES = ("weave", "step_steer", "frequency_response", "steady_state_circle")   # iso_tests.py
 ALLOWED = {("driver", k): allowed for k, (_, allowed, _) in CHOICES.items() if allowed} | \
     {("vehicle", "tyre_model"): TYRE_MODELS}             # the String choices of our FMUs
@@ -46,9 +68,10 @@ def set_scenario_key(sc, key: str, value, where: str, fieldname: str, base: Path
         unknown_key(where, fieldname, key, SCENARIO_KEYS)
     part, typ = SCENARIO_KEYS[key]
     value = check_type(value, typ, where, fieldname)
-    if key == "name" and not NAME.fullmatch(value):
-        raise UserError(where, fieldname, f"{value!r} is not a plain name (it names the folder results/NAME)",
-                        "use letters, digits, _ . + - only, starting with a letter or digit")
+    if key == "name" and name_problem(value):
+        raise UserError(where, fieldname, f"{value!r} is not a plain name: it {name_problem(value)} (it names "
+                        "the folder results/NAME)", "use letters (of any script), digits, spaces and punctuation "
+                        "but no / or \\, not starting with . or -, at most 255 bytes")
     if key == "reference" and not resolve(value).is_file():
         raise UserError(where, fieldname, f"no scenario '{value}' to normalise the costs by",
                         "name a scenario from 'cosim list' or a TOML path")
@@ -95,7 +118,12 @@ def check_road(value: str, base: Path, where: str, fieldname: str) -> str:
     road_path = (base / value).resolve()
     fix = f"give {', '.join(NAMED_ROADS)} or an x,y CSV path relative to the scenario (docs/scenarios.md)"
     if not road_path.is_file():
-        raise UserError(where, fieldname, f"road file not found: {road_path}", fix)
+        why = "not found" if not road_path.exists() else \
+            "is a folder, not a file" if road_path.is_dir() else "is not a regular file (a FIFO, socket or device)"
+        raise UserError(where, fieldname, f"road file {why}: {road_path}", fix)
+    if road_path.stat().st_size > MAX_TEXT_BYTES:
+        raise UserError(where, fieldname, f"road file {road_path} is {road_path.stat().st_size / 2**20:.0f} MiB, more "
+                        f"than the {MAX_TEXT_BYTES // 2**20} MiB a text file of cosim may have", fix)
     try:
         read_csv_points(road_path)
     except (ValueError, OSError) as err:
@@ -126,17 +154,14 @@ def set_parameter(sc, inst: str, key: str, value, where: str, fieldname: str, ba
 
 def check_bounds(key: str, value: float, where: str, fieldname: str):
     """A number against the min / max of its parameter in nms_models/parameters.py (none: any),
-    the driver's im_* copies against their plant parameter's."""
+    the driver's im_* copies against their plant parameter's: refused naming the range and its
+    unit. The range is the plausible one within physics (interpretations C9, C10)."""
     p = BY_NAME.get(key) or INTERNAL_COPY.get(key)
-    if p is None:
+    if p is None or p.admits(value):
         return
-    if p.min is not None and p.min_exclusive and not value > p.min:
-        raise UserError(where, fieldname, f"must be > {p.min:g}, got {value:g}",
-                        "give a physical, positive value" if p.min == 0 else f"give a value above {p.min:g}")
-    if p.min is not None and not p.min_exclusive and value < p.min:
-        raise UserError(where, fieldname, f"must be >= {p.min:g}, got {value:g}",
-                        "give a non-negative value" if p.min == 0 else f"give a value of at least {p.min:g}")
-    if p.max is not None and not value <= p.max:
-        low = "-inf" if p.min is None else f"{p.min:g}"
-        raise UserError(where, fieldname, f"must be in [{low}, {p.max:g}], got {value:g}",
-                        "give a level from 0 to 1" if (p.min, p.max) == (0, 1) else f"give a value from {low} to {p.max:g}")
+    if (p.min, p.max) == (0, 1):
+        raise UserError(where, fieldname, f"must be in [0, 1], got {value:g}", "give a level from 0 to 1")
+    unit = "" if p.unit == "1" else f" {p.unit}"
+    raise UserError(where, fieldname, f"must be in {p.range_text()}{unit}, got {value:g}",
+                    f"give a value from {p.min:g} to {p.max:g}{unit} (outside it lies no car, steering system "
+                    "or driver: docs/interpretations.md C10)")

@@ -4,7 +4,9 @@ descriptions, the FMUs checked as built from these sources, and the execution wi
 controllability watch."""
 from __future__ import annotations
 
+import functools
 import zipfile
+import zlib
 from pathlib import Path
 
 from ... import resources
@@ -12,6 +14,7 @@ from ...master import FixedStepAlgorithm, Instance, Manipulator, SystemStructure
 from ...master.model_description import ModelDescription
 from ...runner.stopping import interruptible
 from ..scenarios import Scenario
+from ..scenarios.inputs import check_amplitude
 from ..vehicles.swapped import SwappedVehicle, swapped_vehicle
 from . import wiring
 from .watch import ControllabilityWatch
@@ -50,11 +53,27 @@ def check_built(fmu_dir: Path, instances=wiring.INSTANCES):
     current = resources.fmu_package()
     for instance in instances:
         path = wiring.fmu_path(fmu_dir, instance)
-        with zipfile.ZipFile(path) as z:
-            bundles = {n.split("/")[1] for n in z.namelist() if n.startswith(f"resources/{resources.FMU_PACKAGE_PREFIX}")}
+        try:
+            st = path.stat()
+            names = _intact_members(str(path.resolve()), st.st_mtime_ns, st.st_size)
+        except (zipfile.BadZipFile, OSError, EOFError, zlib.error, NotImplementedError) as err:
+            raise UserError(str(path), "fmu", f"is not a readable FMU archive ({err})",      # truncated, overwritten
+                            fix.replace("builds into it", "rebuilds it")) from None
+        bundles = {n.split("/")[1] for n in names if n.startswith(f"resources/{resources.FMU_PACKAGE_PREFIX}")}
         if bundles != {current}:
             raise UserError(str(path), "build", f"built from other model sources ({', '.join(sorted(bundles)) or 'none'}) "
                             f"than this nms-cosim ({current})", fix.replace("builds into it", "rebuilds it"))
+
+
+@functools.lru_cache(maxsize=16)
+def _intact_members(path: str, mtime_ns: int, size: int) -> tuple:
+    """The member names of an FMU archive whose every member reads back with its CRC, once per
+    version of the file and process; BadZipFile (or zlib.error, EOFError) when one does not."""
+    with zipfile.ZipFile(path) as z:
+        bad = z.testzip()
+        if bad is not None:
+            raise zipfile.BadZipFile(f"bad CRC-32 for {bad}")
+        return tuple(z.namelist())
 
 
 def check_values(sc: Scenario, system: SystemStructure, swapped: bool = False):
@@ -70,8 +89,10 @@ def check_values(sc: Scenario, system: SystemStructure, swapped: bool = False):
     for i, spec in enumerate(sc.experiment.inputs):
         if spec["target"] != "front_axle_force":
             inst, _, port = spec["target"].partition(".")
-            slaves[inst].variable(system.instances[inst].port(port).variable, ("input",), str(sc.file),
-                                  f"input[{i}].target")
+            v = slaves[inst].variable(system.instances[inst].port(port).variable, ("input",), str(sc.file),
+                                      f"input[{i}].target")
+            unit = v.unit or (v.declaredType.unit if getattr(v, "declaredType", None) is not None else None)
+            check_amplitude(spec, unit, str(sc.file), f"input[{i}]")
 
 
 def prepare(sc: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, vehicle_file=None, observers=(), vehicle=None):

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ... import interrupt
-from ...master import TimeSeries, UserError
+from ...master import StopRun, TimeSeries, UserError
 from ...runner.summary import Status
 from ..scenarios import Scenario, estimate
 from .build import prepare
@@ -58,6 +58,8 @@ def _run_in_memory(sc: Scenario, fmu_dir: Path, vehicle) -> dict:
     result = execution.run(until=sc.experiment.duration)
     if result.status == Status.INTERRUPTED:
         raise interrupt.Interrupted(interrupt.STATE.pending or 2)
+    if result.status != Status.OK and interrupt.STATE.pending == interrupt.TIMEOUT:
+        raise StopRun(Status.FAILED, f"{sc.file}: the run that finds the input amplitude: {result.message}")
     if result.status != Status.OK:
         raise UserError(str(sc.file), "target_ay", f"the run that finds the input amplitude ended {result.status}: "
                         f"{result.message}", "lower target_ay or check the scenario")

@@ -47,6 +47,7 @@ def enum_codes(slave: ModelDescription, name: str) -> dict:
 
 def export(sc: Scenario, ssp: Path, fmu_dir: Path = build.DEFAULT_FMU_DIR) -> dict:
     where = str(sc.file)
+    build.check_built(Path(fmu_dir))         # built from these sources, and intact: they go into the SSP as they are
     if sc.experiment.inputs:
         first = sc.experiment.inputs[0]
         raise UserError(where, "input[0]", f"a {first['shape']} on {first['target']}: SSP 1.0 has no time "

@@ -43,7 +43,7 @@ from nms_models.vehicle import STANDARD_GRAVITY, BicycleVehicle
 from ... import interrupt, resources
 from ...master import FixedStepAlgorithm, Manipulator, StopRun, SystemStructure, TimeSeries, UserError
 from ...master.model_description import ModelDescription, file_digest
-from ...runner.outputs import write_json, write_text
+from ...runner.outputs import dumps, write_json, write_text
 from ...runner.stopping import interruptible
 from ...runner.summary import Status
 from .mapping import BELIEFS, BICYCLE, VehicleSwap, load_vehicle_swap
@@ -82,11 +82,17 @@ def _cache_entry(key: str, cache: Path | None) -> Path:
 
 
 def _store(path: Path, result: dict):
+    """The entry with the sha256 of what it holds: one that is not exactly what was written
+    (truncated, edited, another file's bytes) is a miss and identified anew."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        write_json(path, result)
+        write_json(path, {**result, "sha256": _digest(result)})
     except OSError:
         pass                                     # an unwritable cache costs time, not results
+
+
+def _digest(result: dict) -> str:
+    return hashlib.sha256(dumps(result, sort_keys=True).encode()).hexdigest()
 
 
 def equivalent_bicycle(swap: VehicleSwap, fmu_sha256: str, use_cache: bool = True, cache: Path | None = None) -> dict:
@@ -96,7 +102,8 @@ def equivalent_bicycle(swap: VehicleSwap, fmu_sha256: str, use_cache: bool = Tru
     if use_cache and path.is_file():
         try:
             hit = json.loads(path.read_text())
-            if hit.get("key") == swap.key(fmu_sha256) and set(hit.get("driver", {})) == set(BELIEFS):
+            if isinstance(hit, dict) and hit.pop("sha256", None) == _digest(hit) \
+                    and hit.get("key") == swap.key(fmu_sha256) and set(hit.get("driver", {})) == set(BELIEFS):
                 return {**hit, "source": f"identified (cache {path.name})"}
         except (OSError, ValueError):
             pass                                 # a broken entry is computed anew

@@ -12,24 +12,27 @@ INSTANCE_OF = {**{k: "vehicle" for k in parameters.VEHICLE}, **{k: "steering" fo
                **{k: "driver" for k in (*parameters.DRIVER, *parameters.PREVIEW, *INTERNAL_COPY)}}
 
 
-def test_the_bounds_of_the_table_are_those_of_physics():
-    """Interpretation C9: positive, non-negative, a level, E <= 1, at least one stage; only the
-    lane-change course's start is unbounded (the FMUs refuse non-finite values there too)."""
-    positive = {k for k, p in BOUNDED.items() if p.min == 0 and p.min_exclusive}
-    non_negative = {k for k, p in BOUNDED.items() if p.min == 0 and not p.min_exclusive and p.max is None}
-    unit_interval = {k for k, p in BOUNDED.items() if (p.min, p.max) == (0, 1)}
-    assert positive == {"vx", "m", "Iz", "a", "b", "J_s", "m_r", "r_swr", "i_sw", "e", "J_arm", "T_limit", "f_act",
-                        "f_butterworth", "tau_visual", "tau_proprio", "K_cont", "beta_act", "vehicle_length"}
-    assert non_negative == {"b_sw", "k_s", "b_s", "b_r", "K_assist", "C_f", "C_r", "T_prev", "tau_spin",
-                            "tau_gto", "tau_corr", "B_cont", "pac_B", "pac_C", "pac_D", "vehicle_width", "K_gto",
-                            "K_int_relax", "B_int_relax", "K_int_tensed", "B_int_tensed", "K_p_relax", "K_v_relax",
-                            "K_p_tensed", "K_v_tensed", "P_corr", "I_corr", "D_corr", "K_brain_original",
-                            "K_servo", "B_servo", "P_y", "P_psi"}
-    assert unit_interval == {"u_cc", "u_spin"}
-    others = {k: (p.min, p.max, p.min_exclusive) for k, p in BOUNDED.items()
-              if k not in positive | non_negative | unit_interval}
-    assert others == {"pac_E": (None, 1.0, False), "n_visual_stages": (1.0, None, False)}
-    assert set(parameters.BY_NAME) - set(BOUNDED) == {"road_x_start"}
+def test_the_bounds_of_the_table_are_physics_narrowed_to_the_plausible():
+    """Interpretations C9 and C10: every parameter has a finite plausible range [min, max] inside
+    its physical bounds (positive, non-negative, a level, E <= 1, at least one stage)."""
+    positive = {"vx", "m", "Iz", "a", "b", "J_s", "m_r", "r_swr", "i_sw", "e", "J_arm", "T_limit", "f_act",
+                "f_butterworth", "tau_visual", "tau_proprio", "K_cont", "beta_act", "vehicle_length"}
+    non_negative = {"b_sw", "k_s", "b_s", "b_r", "K_assist", "C_f", "C_r", "T_prev", "tau_spin",
+                    "tau_gto", "tau_corr", "B_cont", "pac_B", "pac_C", "pac_D", "vehicle_width", "K_gto",
+                    "K_int_relax", "B_int_relax", "K_int_tensed", "B_int_tensed", "K_p_relax", "K_v_relax",
+                    "K_p_tensed", "K_v_tensed", "P_corr", "I_corr", "D_corr", "K_brain_original",
+                    "K_servo", "B_servo", "P_y", "P_psi"}
+    assert set(BOUNDED) == set(parameters.BY_NAME)
+    for name, p in BOUNDED.items():
+        assert p.min is not None and p.max is not None and p.min < p.max and not p.min_exclusive, name
+    assert {k for k, p in BOUNDED.items() if p.min > 0} == positive | {"n_visual_stages"}
+    assert {k for k, p in BOUNDED.items() if p.min == 0 and p.max != 1} == non_negative
+    assert {k for k, p in BOUNDED.items() if (p.min, p.max) == (0, 1)} == {"u_cc", "u_spin"}
+    assert BOUNDED["pac_E"].max == 1 and BOUNDED["n_visual_stages"].min == 1
+    assert BOUNDED["road_x_start"].min < 0 < BOUNDED["road_x_start"].max
+    # the ranges the issue names: a car of 1 kg to 1e5 kg, up to 100 m/s; no preview gain of 1e300
+    assert (BOUNDED["m"].min, BOUNDED["m"].max, BOUNDED["vx"].max) == (1, 1e5, 100)
+    assert not BOUNDED["P_psi"].admits(1e300) and not BOUNDED["m"].admits(1e-300)
 
 
 def test_every_default_lies_within_its_bounds():
@@ -40,17 +43,16 @@ def test_every_default_lies_within_its_bounds():
 
 
 def _bad_values(p):
-    """(value, the problem's start, the fix) for each bound of a table entry."""
-    if p.min == 0 and p.min_exclusive:
-        yield 0.0, "must be > 0, got 0", "give a physical, positive value"
-    elif p.min == 0:
-        yield -1.0, "must be >= 0, got -1", "give a non-negative value"
-    elif p.min is not None:
-        yield p.min - 0.5, f"must be >= {p.min:g}, got {p.min - 0.5:g}", f"give a value of at least {p.min:g}"
+    """(value, the problem, the fix) below and above a table entry's range."""
     if (p.min, p.max) == (0, 1):
+        yield -0.5, "must be in [0, 1], got -0.5", "give a level from 0 to 1"
         yield 1.5, "must be in [0, 1], got 1.5", "give a level from 0 to 1"
-    elif p.max is not None:
-        yield p.max + 0.5, f"must be in [-inf, {p.max:g}], got {p.max + 0.5:g}", f"give a value from -inf to {p.max:g}"
+        return
+    unit = "" if p.unit == "1" else f" {p.unit}"
+    fix = (f"give a value from {p.min:g} to {p.max:g}{unit} (outside it lies no car, steering system or driver: "
+           "docs/interpretations.md C10)")
+    for value in (p.min / 2 if p.min > 0 else p.min - 1, p.max * 2 if p.max > 0 else p.max + 1):
+        yield value, f"must be in {p.range_text()}{unit}, got {value:g}", fix
 
 
 CASES = [(name, value, problem, fix) for name, p in {**BOUNDED, "im_m": INTERNAL_COPY["im_m"]}.items()
@@ -69,7 +71,9 @@ def test_each_bound_of_the_table_is_checked_in_the_file_and_in_set(scenario_file
 
 
 @pytest.mark.parametrize("name, value", [("u_cc", 0.0), ("u_cc", 1.0), ("b_r", 0.0), ("pac_E", -3.0),
-                                         ("u_spin", 1.0), ("n_visual_stages", 1.0), ("road_x_start", -5.0)])
+                                         ("u_spin", 1.0), ("n_visual_stages", 1.0), ("road_x_start", -5.0),
+                                         ("m", 1.0), ("m", 1e5), ("vx", 100.0), ("n_visual_stages", 50.0),
+                                         ("P_psi", 1000.0)])
 def test_values_on_or_without_a_bound_pass(load_text, name, value):
     inst = INSTANCE_OF[name]
     assert load_text(f"[{inst}]\n{name} = {value}\n").parameters.values[inst][name] == value
