@@ -15,7 +15,6 @@ from pathlib import Path
 import fmpy
 import pytest
 
-import build_fmus
 from test_other_hosts import H, PROBES, STEPS, host, printed  # noqa: F401 (host: the compiled C host)
 
 ROOT = Path(__file__).resolve().parents[2]

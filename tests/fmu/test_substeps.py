@@ -14,7 +14,6 @@ from fmpy.fmi1 import FMICallException
 from cosim.cli import main
 from cosim.master import Slave
 from cosim.master.ssp import read_ssp
-from nms_models import parameters
 from nms_models.driver import DriverStepper, driver_from_parameters
 from nms_models.lti import MAX_STEP
 from nms_models.steering import OUTPUTS as STEERING_OUTPUTS, SteeringStepper, steering_from_parameters
