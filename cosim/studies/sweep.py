@@ -105,7 +105,7 @@ def run(sweep: Sweep, batch: Batch) -> list[dict]:
         if res["status"] == Status.OK and ref["status"] == Status.OK:
             m = res["metrics"]
             for k in ("J_P", "J_MW", "J_PW", "cocontraction_time_factor_e"):
-                row[k] = m[k]
+                row[k] = m.get(k)          # J_P: none where the driver follows an imposed angle
             row.update(normalised(m, ref["metrics"]))
         rows.append(row)
     return rows

@@ -41,24 +41,27 @@ def strikes(data: dict, cones, driver_values: dict | None = None):
                         length, width)
 
 
-def compute(data: dict, road, status: str, e_setting, amplitude_window=None, cones=(), driver_values=None) -> dict:
+def compute(data: dict, road, status: str, e_setting, amplitude_window=None, cones=(), driver_values=None,
+            follows_road: bool = True) -> dict:
     """Summary metrics; costs only for a run that completed (interpretation D9). With the lanes
     of an ISO 3888-1 road (`cones`), the cones struck and the verdict, with the body of the
-    driver's parameter values (`driver_values`: vehicle_length, vehicle_width)."""
-    y_err = lateral_error(data, road)
-    m = {
-        "max_abs_lateral_error_m": float(np.max(np.abs(y_err))),
+    driver's parameter values (`driver_values`: vehicle_length, vehicle_width). A driver that
+    follows an imposed angle (follows_road False: the steering-robot tests, the thesis' step
+    and rack tests) gets no max_abs_lateral_error_m, J_P or cones: the car was never meant to keep to a road."""
+    y_err = lateral_error(data, road) if follows_road else None
+    m = {"max_abs_lateral_error_m": float(np.max(np.abs(y_err)))} if follows_road else {}
+    m.update({
         "max_abs_ay_g": float(np.max(np.abs(data["vehicle.ay"])) / G),
         "max_abs_T_hand_Nm": float(np.max(np.abs(data["driver.T_hand"]))),
         "final_sw_angle_rad": float(data["steering.sw_angle"][-1]),
         "limiter_clipped_samples": int(data["driver.limiter_clip_count"][-1]),
-    }
+    })
     if amplitude_window:
         window = data["time"] >= data["time"][-1] - amplitude_window
         for key, col in (("T_hand_amplitude_Nm", "driver.T_hand"), ("sw_angle_amplitude_rad", "steering.sw_angle")):
             x = data[col][window]
             m[key] = float((x.max() - x.min()) / 2)
-    if cones:
+    if cones and follows_road:
         # Also for a run that is not ok: a partial run is judged over what was recorded (its
         # summary says "partial": true); a cone struck before it ended is struck all the same.
         m["cones_struck"] = strikes(data, cones, driver_values).count
@@ -67,7 +70,8 @@ def compute(data: dict, road, status: str, e_setting, amplitude_window=None, con
         return m
     e = cocontraction_time_factor(data["driver.T_hand"]) if e_setting == "measured" else float(e_setting)
     m["cocontraction_time_factor_e"] = e
-    m["J_P"] = float(np.mean(y_err ** 2))                                                    # eq. 22a
+    if follows_road:
+        m["J_P"] = float(np.mean(y_err ** 2))                                                # eq. 22a
     m["J_MW"] = float(np.mean((data["driver.T_brain"] + data["driver.T_reflex"]) ** 2))       # eq. 23a
     Tm, Tcc = data["driver.T_muscle"], data["driver.T_cocontraction"]
     m["J_PW"] = float(np.mean((Tm + e * Tcc) ** 2))                                         # eq. 24a, 25
@@ -84,7 +88,7 @@ def normalised(m: dict, ref: dict) -> dict:
     e = ref["cocontraction_time_factor_e"]
     a, b, c = m["J_PW_terms"]
     ra, rb, rc = ref["J_PW_terms"]
-    out = {"P": _ratio(m["J_P"], ref["J_P"]), "MW": _ratio(m["J_MW"], ref["J_MW"]),
+    out = {"P": _ratio(m.get("J_P", math.nan), ref.get("J_P", math.nan)), "MW": _ratio(m["J_MW"], ref["J_MW"]),
            "PW": _ratio(a + 2 * e * b + e * e * c, ra + 2 * e * rb + e * e * rc)}
     out["TOT"] = out["P"] + out["MW"] + out["PW"]
     return out

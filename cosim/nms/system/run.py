@@ -16,6 +16,7 @@ from ..scenarios import Scenario, check_size, estimate
 from ..vehicles.swapped import swapped_vehicle
 from .build import DEFAULT_FMU_DIR, prepare
 from .calibrate import PREALLOCATED_ROWS, calibrate
+from .wiring import follows_road
 
 
 # What a run writes into its output folder; an earlier run's files of these names that the new
@@ -77,9 +78,10 @@ class ScenarioAnalysis:
         if not len(data["time"]):
             return
         ok = summary.status is Status.OK
+        driver = summary.record["parameters"]["driver"]
         summary.metrics = metrics.compute(data, self.road, result.status, sc.costs.cocontraction_time_factor,
-                                          sc.experiment.amplitude_window, cones=self.cones,
-                                          driver_values=summary.record["parameters"]["driver"])
+                                          sc.experiment.amplitude_window, cones=self.cones, driver_values=driver,
+                                          follows_road=follows_road(driver))
         if self.extra_metrics is not None and ok:
             summary.metrics.update(self.extra_metrics(summary))
         if sc.experiment.analysis and ok:
@@ -94,7 +96,16 @@ class ScenarioAnalysis:
         if not self.plots or data is None or not len(data["time"]):
             return
         from ..results.plots import plot_run
-        plot_run(data, self.road, self.cones, sc.name, staging, summary.record["parameters"]["driver"])
+        driver = summary.record["parameters"]["driver"]
+        plot_run(data, self.road if follows_road(driver) else None, self.cones, sc.name, staging, driver,
+                 status=status_note(summary))
         if sc.experiment.analysis and "analysis_error" not in summary.record and summary.status is Status.OK:
             from ..results.plots import plot_feel
             plot_feel(data, sc.experiment.analysis, summary.metrics, sc.name, staging, sc.experiment.amplitude_window)
+
+
+def status_note(summary: RunSummary) -> str:
+    """What every plot of a run that did not end ok says of it ("" for an ok run)."""
+    if summary.status is Status.OK:
+        return ""
+    return f"{summary.status.value.upper()} at t = {summary.t_end or 0.0:.2f} s (partial run)"

@@ -79,5 +79,9 @@ def road_of(driver_values: dict):
     """(road, cones, follows_road): the driver's road (metrics measure against it) and whether
     the driver steers along it (False when it follows an imposed angle)."""
     road, cones = driver_road(driver_values)
-    follows_road = driver_values.get("desired_source", "preview") == "preview"
-    return road, cones, follows_road
+    return road, cones, follows_road(driver_values)
+
+
+def follows_road(driver_values: dict) -> bool:
+    """Whether the driver steers along its road (preview), not an imposed angle (input)."""
+    return driver_values.get("desired_source", "preview") == "preview"

@@ -84,13 +84,13 @@ def overlay_figures(data: dict, out: Path) -> dict:
                 axes[0].plot(d["vehicle.X"], d["vehicle.Y"], label=label)
                 axes[1].plot(d["time"], d["driver.T_intrinsic"] if "28" in title else d["vehicle.ay"] / G, label=label)
             else:
-                axes[0].plot(d["time"], d["steering.sw_angle"], label=label)
+                axes[0].plot(d["time"], np.degrees(d["steering.sw_angle"]), label=label)
                 axes[1].plot(d["time"], d["driver.T_hand"], label=label)
         if path_like:
             axes[0].set(xlabel="X [m]", ylabel="Y [m]")
             axes[1].set(xlabel="time [s]", ylabel="T_intrinsic [Nm]" if "28" in title else "a_y [g]")
         else:
-            axes[0].set(xlabel="time [s]", ylabel="steering-wheel angle [rad]")
+            axes[0].set(xlabel="time [s]", ylabel="steering-wheel angle [deg]")
             axes[1].set(xlabel="time [s]", ylabel="T_hand [Nm]")
         for a in axes:
             a.grid(alpha=.3)
