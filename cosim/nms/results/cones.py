@@ -38,6 +38,20 @@ def cone_positions(lanes, spacing: float = SPACING) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros((0, 2))
 
 
+def cone_sites(lanes, indices, spacing: float = SPACING) -> list[tuple[int, str, int]]:
+    """(lane number from 1, "right" or "left" edge, cones struck there) of the cone indices
+    `indices` (into cone_positions(lanes)), in the order of the lanes: where a run struck."""
+    sites, first = [], 0
+    for number, (x0, x1, _, _) in enumerate(lanes, start=1):
+        per_edge = max(1, math.ceil((x1 - x0) / spacing - 1e-9)) + 1
+        for side in ("right", "left"):
+            count = int(np.count_nonzero((indices >= first) & (indices < first + per_edge)))
+            if count:
+                sites.append((number, side, count))
+            first += per_edge
+    return sites
+
+
 @dataclass
 class Strikes:
     indices: np.ndarray      # indices into the cone array, ascending

@@ -10,7 +10,7 @@ from nms_models.vehicle import STANDARD_GRAVITY as G     # ay in g: max_abs_ay_g
 
 from ...runner.summary import Status
 
-from .cones import cone_positions, cone_strikes
+from .cones import cone_positions, cone_sites, cone_strikes
 
 COSTS = ("P", "MW", "PW", "TOT")        # the costs normalised() gives, in the thesis' order
 
@@ -41,6 +41,17 @@ def strikes(data: dict, cones, driver_values: dict | None = None):
                         length, width)
 
 
+def iso3888_1_reason(hit, cones, body: tuple[float, float], max_lateral_error: float) -> str:
+    """The ISO 3888-1 verdict in words: which cones the body struck, and why that fails."""
+    size = f"{body[0]:g} m x {body[1]:g} m body"
+    total = len(cone_positions(cones))
+    if not hit.count:
+        return f"pass: the {size} struck none of the {total} cones"
+    where = ", ".join(f"{n} on lane {lane}'s {side} edge" for lane, side, n in cone_sites(cones, hit.indices))
+    return (f"fail: the {size} struck {hit.count} of the {total} cones ({where}); the path leaves the road's "
+            f"centre line by up to {max_lateral_error:.2f} m and a pass strikes none (docs/results.md)")
+
+
 def compute(data: dict, road, status: str, e_setting, amplitude_window=None, cones=(), driver_values=None,
             follows_road: bool = True) -> dict:
     """Summary metrics; costs only for a run that completed (interpretation D9). With the lanes
@@ -64,8 +75,10 @@ def compute(data: dict, road, status: str, e_setting, amplitude_window=None, con
     if cones and follows_road:
         # Also for a run that is not ok: a partial run is judged over what was recorded (its
         # summary says "partial": true); a cone struck before it ended is struck all the same.
-        m["cones_struck"] = strikes(data, cones, driver_values).count
-        m["iso3888_1"] = "pass" if m["cones_struck"] == 0 else "fail"
+        hit = strikes(data, cones, driver_values)
+        m["cones_struck"] = hit.count
+        m["iso3888_1"] = "pass" if hit.count == 0 else "fail"
+        m["iso3888_1_reason"] = iso3888_1_reason(hit, cones, body_of(driver_values), m["max_abs_lateral_error_m"])
     if status != Status.OK:
         return m
     e = cocontraction_time_factor(data["driver.T_hand"]) if e_setting == "measured" else float(e_setting)
