@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 from . import interrupt, resources        # both light: the master, numpy and fmpy come after the handlers
@@ -65,22 +66,63 @@ def _seconds(text: str) -> float:
 TIMEOUT_HELP = ("[s] wall time the command may take; beyond it the run ends as failed (exit 4), its results so "
                 "far kept, also when an FMU call does not return")
 
+# The help of the options a run and an export share (cosim run --help, cosim export --help)
+STEP_HELP = ("[s] macro step (default: the scenario's step, else 0.001 s = 1 ms); at most 0.004 s (4 ms, the "
+             "stable limit of the explicit coupling, docs/numerics.md), at least 1e-6 s")
+SET_HELP = ("set any FMU parameter or scenario field, repeatable: driver.u_cc=0.5, steering.K_assist=2, "
+            "driver.enable_reflexes=false (Booleans: true or false), driver.variant=\"original\", "
+            "scenario.duration=5; the value is a TOML literal, checked against the parameter's range")
+OUTPUT_INTERVAL_HELP = "[s] recording interval of results.csv (default: the scenario's, else 0.01 s); at least the step"
+LIST_WIDTH = 32           # cosim list: columns up to this wide are aligned, a longer entry keeps two spaces
+PIPE_CLOSED_EXIT = 141    # 128 + SIGPIPE, as a shell tool whose reader went away (cosim list | head -1)
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("nms-cosim")
+    except PackageNotFoundError:          # a clone on PYTHONPATH without pip install -e
+        return "(not installed)"
+
+
+@contextmanager
+def _quiet_on_closed_pipe():
+    """A reader that closed stdout early (| head) ends the command quietly: no BrokenPipeError
+    traceback, now or when Python flushes stdout at exit (its output is pointed at devnull)."""
+    try:
+        try:
+            yield
+        finally:
+            sys.stdout.flush()
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
 
 def main(argv=None) -> int:
+    with _quiet_on_closed_pipe():
+        return _main(argv)
+    return PIPE_CLOSED_EXIT
+
+
+def _main(argv) -> int:
     parser = _Parser(prog="cosim", description="NMS driver co-simulation")
+    parser.add_argument("--version", action="version", version=f"cosim (nms-cosim) {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     b = sub.add_parser("build", help="build the three FMUs")
     b.add_argument("--out", default=None, help=f"FMU directory (default: {resources.fmu_dir_rule()})")
-    sub.add_parser("list", help="list the scenarios")
+    sub.add_parser("list", help="list the scenarios, then the sweeps and optimisations (the name to type first)")
     r = sub.add_parser("run", help="run one scenario")
     r.add_argument("scenario", help="scenario name (cosim list) or TOML file")
     r.add_argument("--out", type=_folder, default=None, help="output directory (default results/SCENARIO)")
-    r.add_argument("--step", type=float, default=None, help="macro step [s]")
-    r.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE")
+    r.add_argument("--step", type=float, default=None, help=STEP_HELP)
+    r.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE", help=SET_HELP)
     r.add_argument("--vehicle", default=None, help="TOML mapping of your own vehicle FMU")
     r.add_argument("--fmus", default=None, help=f"directory of the built FMUs (default: {resources.fmu_dir_rule()})")
-    r.add_argument("--output-interval", type=float, default=None, help="recording interval [s]")
-    r.add_argument("--no-plots", action="store_true")
+    r.add_argument("--output-interval", type=float, default=None, help=OUTPUT_INTERVAL_HELP)
+    r.add_argument("--no-plots", action="store_true", help="write results.csv and summary.json only (faster; "
+                   "the earlier run's plots in --out are removed)")
+    r.add_argument("--no-progress", action="store_true",
+                   help="no progress line (shown only on a terminal, for a run of more than 2 s)")
     r.add_argument("--allow-large", action="store_true",
                    help="run even beyond the size limits that refuse an absurd run before it starts")
     r.add_argument("--timeout", type=_seconds, default=None, help=TIMEOUT_HELP)
@@ -92,7 +134,7 @@ def main(argv=None) -> int:
     for name, help_ in (("sweep", "run a sweep file (e.g. sweeps/table6.toml)"),
                         ("optimize", "run an optimisation file (e.g. optimizations/driver.toml)")):
         c = sub.add_parser(name, help=help_)
-        c.add_argument("file")
+        c.add_argument("file", help=f"a name ('cosim list': {'table6' if name == 'sweep' else 'driver'}) or a TOML file")
         c.add_argument("--out", type=_folder, required=True, help="output directory")
         _batch_options(c)
     rp = sub.add_parser("report", help="reproduce chapters 5-7 beside the thesis (HTML + Markdown)")
@@ -101,15 +143,16 @@ def main(argv=None) -> int:
     ex = sub.add_parser("export", help="write a scenario as an SSP 1.0 archive")
     ex.add_argument("scenario", help="scenario name (cosim list) or TOML file")
     ex.add_argument("--ssp", type=_folder, required=True, help="the .ssp file to write")
-    ex.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE")
+    ex.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE", help=SET_HELP)
     ex.add_argument("--fmus", default=None, help="directory of the built FMUs (default: as for cosim run)")
-    ex.add_argument("--step", type=float, default=None, help="macro step [s] (into the default experiment)")
-    ex.add_argument("--output-interval", type=float, default=None, help="recording interval [s]")
+    ex.add_argument("--step", type=float, default=None, help=STEP_HELP + "; into the default experiment")
+    ex.add_argument("--output-interval", type=float, default=None, help=OUTPUT_INTERVAL_HELP)
     sm = sub.add_parser("simulate", help="run an SSP of FMI 2.0 co-simulation FMUs on the master")
     sm.add_argument("ssp", help="the .ssp file")
     sm.add_argument("--stop-time", type=float, default=None, help="[s] (default: the SSD's DefaultExperiment)")
     sm.add_argument("--step", type=float, default=None, help="macro step [s] (default: the SSD's annotation)")
-    sm.add_argument("--output-interval", type=float, default=None, help="recording interval [s]")
+    sm.add_argument("--output-interval", type=float, default=None,
+                    help="[s] recording interval (default: the SSD's annotation, else every macro step)")
     sm.add_argument("--out", type=_folder, default=None, help="output directory (default results/NAME-OF-THE-SSP)")
     sm.add_argument("--allow-large", action="store_true", help="run even beyond the size limits")
     sm.add_argument("--timeout", type=_seconds, default=None, help=TIMEOUT_HELP)
@@ -142,7 +185,7 @@ def _batch_options(p):
     p.add_argument("--workers", type=_workers, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address (e.g. tcp://host:8786)")
     p.add_argument("--cache", default=None, help=f"run cache directory (default: {resources.cache_dir_rule()})")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar of the runs (shown only on a terminal)")
 
 
 def _batch(args):
@@ -181,8 +224,11 @@ def _dispatch(args) -> int:
     from .nms import scenarios
     if args.command == "list":
         found, problems = scenarios.list_scenarios()
-        for name, thesis, description in found:
-            print(f"{name:28s} {thesis:14s} {description}")
+        from .studies.files import list_studies
+        rows = found + list_studies()            # first column: what to type after run / sweep / optimize
+        first, width = (min(max((len(row[i]) for row in rows), default=0), LIST_WIDTH) for i in (0, 1))
+        for name, thesis, description in rows:
+            print(f"{name:{first}s}  {thesis:{width}s}  {description}")
         for err in problems:
             print(f"cosim: error: {err}", file=sys.stderr)
         return 2 if problems else 0
@@ -225,7 +271,7 @@ def _dispatch(args) -> int:
     from .studies.runs import reference_costs
     costs = reference_costs(sc, fmu_dir, vehicle=args.vehicle, sets=args.set)
     summary = run.run(sc, out, fmu_dir=fmu_dir, vehicle_file=args.vehicle, plots=not args.no_plots,
-                      extra_metrics=costs)
+                      extra_metrics=costs, progress=not args.no_progress)
     print(dumps({"scenario": summary.record["scenario"], "status": summary.status.value,
                  "out": str(out), **summary.metrics}, indent=1))
     return _outcome(summary, out)

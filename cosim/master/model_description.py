@@ -13,6 +13,11 @@ from fmpy import read_model_description
 
 from .errors import UserError
 
+# How a start value of each type is written, in a TOML file and after --set alike (TOML literals)
+VALUE_HINT = {"Boolean": "write true or false; 0 and 1 are numbers", "Real": "write a number",
+              "Integer": "write a whole number", "Enumeration": "write a whole number",
+              "String": 'write a string in quotes, e.g. "text"'}
+
 
 class ModelDescription:
     """An FMU's declarations; build it with ModelDescription.read (cached per file version)."""
@@ -46,9 +51,10 @@ class ModelDescription:
     def variable(self, var: str, causality: tuple[str, ...], where: str, field: str):
         v = self.variables.get(var)
         if v is None:
-            close = difflib.get_close_matches(var, list(self.variables), n=3)
+            close = difflib.get_close_matches(var, [n for n, x in self.variables.items() if x.causality in causality], n=3)
             raise UserError(where, field, f"{self.path.name} has no variable '{var}'",
-                            f"use one of {close}" if close else "check the FMU's variable names")
+                            f"did you mean {' or '.join(repr(c) for c in close)}?" if close
+                            else "check the FMU's variable names")
         if v.causality not in causality:
             raise UserError(where, field, f"'{var}' of {self.path.name} has causality "
                             f"'{v.causality}', expected {' or '.join(causality)}",
@@ -72,7 +78,7 @@ class ModelDescription:
               "String": isinstance(value, str)}.get(v.type, True)
         if not ok:
             raise UserError(where, field, f"{value!r} is not a {v.type}",
-                            f"give a {v.type} value (FMU variable of {self.path.name})")
+                            f"{VALUE_HINT.get(v.type, f'give a {v.type} value')} ({v.type} variable of {self.path.name})")
 
     def parameter_values(self, start_values: dict) -> dict:
         """Every parameter of the FMU with the value a run uses: its start value from the model

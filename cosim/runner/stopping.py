@@ -4,6 +4,8 @@ steps as "interrupted", and never land inside FMU code (cosim/interrupt.py); the
 command line's watchdog, which asks the master where it hangs (execution.fmu_call_in)."""
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 from .. import interrupt
 from ..master import Execution, StopRun
 from ..master.execution import fmu_call_in
@@ -34,3 +36,34 @@ def interruptible(system, algorithm, output_interval=None, manipulators=(), obse
     interrupt.STATE.locate = fmu_call_in          # for the watchdog: where a run hangs
     return Execution(system, algorithm, output_interval, manipulators, observers,
                      step_finished=stop_on_signal, fmu_calls=interrupt.deferred)
+
+
+PROGRESS_DELAY = 2.0      # s of wall time before the line appears: a short run stays silent
+PROGRESS_EVERY = 0.01     # fraction of the run between two updates of the line
+
+
+@contextmanager
+def progress_line(execution: Execution, stop_time: float, label: str):
+    """A progress line on stderr for the run of `execution` up to stop_time, shown only when
+    stderr is a terminal (tqdm's disable=None) and the run takes more than PROGRESS_DELAY s.
+    It wraps step_finished only then: a run into a pipe or a file does no more per step."""
+    from tqdm import tqdm
+    bar = tqdm(total=round(stop_time, 6), unit="s", desc=label, delay=PROGRESS_DELAY, disable=None,
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| t = {n:.1f} of {total:g} s [{elapsed}<{remaining}]")
+    if bar.disable:
+        yield
+        return
+    inner, every, shown = execution.step_finished, PROGRESS_EVERY * stop_time, [0.0]
+
+    def step_finished(t: float):
+        if t - shown[0] >= every:
+            bar.update(t - shown[0])
+            shown[0] = t
+        return inner(t) if inner is not None else None
+
+    execution.step_finished = step_finished
+    try:
+        yield
+    finally:
+        execution.step_finished = inner
+        bar.close()

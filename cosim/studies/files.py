@@ -85,3 +85,19 @@ def _check(entry: dict, fieldname: str, where: str, fields: dict) -> dict:
 def literal(value) -> str:
     """A value as the right-hand side of a --set override."""
     return json.dumps(value) if isinstance(value, str) else repr(value)
+
+
+def list_studies() -> list[tuple[str, str, str]]:
+    """(folder/NAME.toml, thesis, description) of the shipped sweeps, then optimisations (cosim
+    list; an unreadable one shows its problem as the description: `cosim list` still lists)."""
+    out = []
+    for head, folder in STUDY_FOLDERS.items():
+        for path in sorted(resources.data_dir(folder).glob("*.toml")):
+            try:
+                table = read_toml(path, head).get(head)
+                table = table if isinstance(table, dict) else {}
+                out.append((f"{folder}/{path.name}", str(table.get("thesis", "")),
+                            f"cosim {head}: {table.get('description', '')}"))
+            except UserError as err:
+                out.append((f"{folder}/{path.name}", "", f"cannot read: {err}"))
+    return out

@@ -81,7 +81,7 @@ def test_a_new_run_replaces_the_earlier_files_it_does_not_write_again(capsys, tm
     assert (out / "path.png").is_file()
     (out / "notes.txt").write_text("mine")
     assert run_cli(capsys, *args, "--no-plots")[0] == 0
-    assert sorted(p.name for p in out.iterdir()) == [".cosim-files.json", "notes.txt", "results.csv", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".cosim-files.json", "notes.txt", "results.csv", "results.units.json", "summary.json"]
 
 
 def test_a_run_that_fails_before_its_first_sample_leaves_the_earlier_results(capsys, tmp_path, fmu_dir):

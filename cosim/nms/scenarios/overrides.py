@@ -2,6 +2,7 @@
 values, blamed on "--set"; a road path relative to the current folder."""
 from __future__ import annotations
 
+import difflib
 import tomllib
 from pathlib import Path
 
@@ -19,7 +20,13 @@ def apply_overrides(sc, sets: list[str]):
             raise UserError("--set", repr(item), "expected INSTANCE.PARAM=VALUE as text", 'e.g. "driver.u_cc=0.5"')
         lhs, eq, rhs = item.partition("=")
         inst, _, key = lhs.strip().partition(".")
-        if not eq or inst not in (*wiring.INSTANCES, "scenario") or not key:
+        instances = (*wiring.INSTANCES, "scenario")
+        if eq and key and inst not in instances:
+            close = difflib.get_close_matches(inst, instances, n=1)
+            if close:
+                raise UserError("--set", item, f"no instance '{inst}'",
+                                f"did you mean '{close[0]}.{key}={rhs}'? The instances: {', '.join(instances)}")
+        if not eq or inst not in instances or not key:
             raise UserError("--set", item, "expected INSTANCE.PARAM=VALUE",
                             f"e.g. --set driver.u_cc=0.5 (instances: {', '.join(wiring.INSTANCES)}, or scenario)")
         try:

@@ -6,6 +6,7 @@ import math
 import tomllib
 from pathlib import Path
 
+from ... import resources
 from ...master import UserError
 
 
@@ -26,7 +27,7 @@ def read_text(path: Path, what: str, fix: str = "give an existing file or a name
                             f"{MAX_TEXT_BYTES // 2**20} MiB a text file of cosim may have", "give the right file")
         raw = path.read_bytes()
     except FileNotFoundError:
-        raise UserError(str(path), what, "file not found", fix) from None
+        raise UserError(str(path), what, "file not found", did_you_mean_file(path, fix)) from None
     except OSError as err:
         raise UserError(str(path), what, f"cannot read it: {err.strerror}", "check the path and its permissions") from None
     if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
@@ -65,6 +66,23 @@ def check_type(value, expected, where, field):
     if isinstance(value, float) and not math.isfinite(value):
         raise UserError(where, field, f"must be finite, got {value!r}", "give a finite number")
     return value
+
+
+SHIPPED_FOLDERS = ("scenarios", "sweeps", "optimizations")    # typed by name: the suggestion is a name too
+
+
+def did_you_mean_file(path: Path, fix: str) -> str:
+    """The fix of a file that is not there, led by the closest file of its folder (a typo in a
+    name): a name for a shipped scenario or study (`cosim run dlc80` -> dlc_80), else a path."""
+    try:
+        names = [p.stem for p in path.parent.glob(f"*{path.suffix}")] if path.suffix else []
+    except OSError:
+        names = []
+    close = difflib.get_close_matches(path.stem, names, n=1)
+    if not close:
+        return fix
+    shipped = any(path.parent == resources.data_dir(folder) for folder in SHIPPED_FOLDERS)
+    return f"did you mean '{close[0] if shipped else path.with_name(close[0] + path.suffix)}'? Otherwise {fix}"
 
 
 def unknown_key(where, field, key, allowed):

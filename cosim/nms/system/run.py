@@ -6,9 +6,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from ...master import StopRun, TimeSeries
-from ...master.model_description import file_digest
+from ...master.model_description import ModelDescription, file_digest
 from ...runner import flow
-from ...runner.outputs import OutputFolder
+from ...runner.outputs import OutputFolder, write_json
+from ...runner.stopping import progress_line
 from ...runner.summary import RunSummary, Status
 from ..results import metrics
 from ..results.plots import PLOT_FILES    # the names only: matplotlib loads on the first plot
@@ -16,16 +17,17 @@ from ..scenarios import Scenario, check_size, estimate
 from ..vehicles.swapped import swapped_vehicle
 from .build import DEFAULT_FMU_DIR, prepare
 from .calibrate import PREALLOCATED_ROWS, calibrate
-from .wiring import follows_road
+from .wiring import fmu_path, follows_road
 
 
 # What a run writes into its output folder; an earlier run's files of these names that the new
 # run does not write again are stale and removed (runner/outputs.py).
-RUN_FILES = ("results.csv", "summary.json", *PLOT_FILES)
+UNITS_FILE = "results.units.json"        # results.csv column -> unit (docs/results.md)
+RUN_FILES = ("results.csv", UNITS_FILE, "summary.json", *PLOT_FILES)
 
 
 def run(sc: Scenario, out: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, vehicle_file=None,
-        plots=True, extra_metrics=None, identify_cache: Path | None = None) -> RunSummary:
+        plots=True, extra_metrics=None, identify_cache: Path | None = None, progress: bool = False) -> RunSummary:
     """Run a scenario; with `out`, write results.csv, summary.json and the plots there.
 
     Everything is checked before the output folder is touched. The files are written into the
@@ -34,7 +36,8 @@ def run(sc: Scenario, out: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, 
     interrupted); a run that fails before its first sample leaves the folder as it was
     (cosim/runner/flow.py). extra_metrics(summary) -> dict: metrics added to a run that is ok
     (the normalised costs). identify_cache: the folder of a swapped vehicle's identification
-    cache (default: identified/ in the default run cache).
+    cache (default: identified/ in the default run cache). progress: a progress line on stderr
+    if it is a terminal and the run takes more than a few seconds (cosim run).
     """
     check_size(sc)
     series = TimeSeries(rows=min(estimate(sc)["rows"], PREALLOCATED_ROWS))
@@ -59,7 +62,11 @@ def run(sc: Scenario, out: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, 
         head["calibration"] = calibration
     folder = OutputFolder(out, "--out", owned=RUN_FILES) if out is not None else None
     analysis = ScenarioAnalysis(sc, series, road, cones, plots and folder is not None, extra_metrics)
-    return flow.execute(execution, sc.experiment.duration, RunSummary.begin(head), folder, analysis)
+    analysis.units = column_units(execution, fmu_dir)
+    if not progress:
+        return flow.execute(execution, sc.experiment.duration, RunSummary.begin(head), folder, analysis)
+    with progress_line(execution, sc.experiment.duration, sc.name):
+        return flow.execute(execution, sc.experiment.duration, RunSummary.begin(head), folder, analysis)
 
 
 class ScenarioAnalysis:
@@ -71,6 +78,7 @@ class ScenarioAnalysis:
         self.sc, self.series, self.road, self.cones = sc, series, road, cones
         self.plots, self.extra_metrics = plots, extra_metrics
         self.data = None
+        self.units = {}           # results.csv column -> unit (column_units)
 
     def metrics(self, summary: RunSummary, result):
         sc, data = self.sc, self.series.table()
@@ -93,6 +101,7 @@ class ScenarioAnalysis:
 
     def files(self, summary: RunSummary, result, staging: Path):
         sc, data = self.sc, self.data
+        write_json(staging / UNITS_FILE, self.units, indent=1)
         if not self.plots or data is None or not len(data["time"]):
             return
         from ..results.plots import plot_run
@@ -109,3 +118,19 @@ def status_note(summary: RunSummary) -> str:
     if summary.status is Status.OK:
         return ""
     return f"{summary.status.value.upper()} at t = {summary.t_end or 0.0:.2f} s (partial run)"
+
+
+def column_units(execution, fmu_dir: Path) -> dict:
+    """results.csv column -> its unit as the model descriptions declare it ("1": none, "" where
+    an FMU declares none): time in s, an FMU's own output its unit, a port of a swapped vehicle
+    (mapped with a factor into our axes and units) the unit of the same port of our bicycle."""
+    units = {"time": "s"}
+    columns = execution.recorded_columns()[0]
+    for name, inst in execution.system.instances.items():
+        ours = ModelDescription.read(fmu_path(fmu_dir, name)) if inst.ports else None
+        model = ModelDescription.read(inst.fmu)
+        for column in (c for c in columns if c.startswith(f"{name}.")):
+            port = column[len(name) + 1:]
+            v = ours.variables.get(port) if port in inst.ports else model.variables.get(port)
+            units[column] = (v.unit or (v.declaredType.unit if v.declaredType else "") or "") if v else ""
+    return units
