@@ -5,6 +5,7 @@ import html
 from pathlib import Path
 
 from ..claims import fmt
+from .figures import FIGURE_RUNS
 
 # A line per model interpretation; the full text with its reasons is docs/interpretations.md.
 INTERPRETATIONS = [
@@ -86,43 +87,93 @@ def _v(x):
     return "Uncontr." if x is None else f"{x:.4g}"
 
 
+# The HTML report's sections in order: (anchor, heading); the contents list links each
+SECTIONS = (("interpretations", "Model interpretations"), ("claims", "Claims of chapters 5-7"),
+            ("table6", "Table 6 beside the thesis"), ("optima", "Optima (Figs. 31-35, 37, 39, 40)"),
+            ("figures", "Figures"), ("steering-feel", "Steering feel: the ISO tests (beyond the thesis)"))
+AGREEMENT = {"within": ("#bfb", "within 10 % of the thesis"), "outside": ("#fbb", "more than 10 % off"),
+             "missing": ("#ddd", "not comparable (Uncontr. in one of the two)")}
+FIGURE_CAPTIONS = {"fig24_tyres": "Fig. 24: the axle characteristics, linear (60 kN/rad) and Pacejka (Table 3), "
+                                  "over the slip angle.",
+                   "fig27_internal_models": "Fig. 27: the inverse internal models of interpretation D8 (full, 2nd "
+                                            "order, 0th order, vehicle only): gain and phase of T_ff / theta_d.",
+                   "fig38_assist": "Fig. 38: the full inverse internal model without and with power assist "
+                                   "(K_assist 0 and 10)."}
+STYLE = ("body{font:14px/1.45 sans-serif;max-width:1100px;margin:1em auto;padding:0 1em;color:#222}"
+         "h1{font-size:1.6em}h2{border-bottom:1px solid #ccc;margin-top:2em}nav ol{columns:2}"
+         "table{border-collapse:collapse;font-size:12px;margin:.5em 0}td,th{border:1px solid #999;padding:2px 5px}"
+         "th{background:#eee}figure{margin:1em 0}figcaption{font-size:13px;color:#444;max-width:900px}"
+         "img{max-width:100%;height:auto}.key span{padding:1px 6px;margin-right:8px;border:1px solid #999}")
+
+
+def _agreement(ov, tv) -> str:
+    if ov is None or tv is None:
+        return "missing"
+    return "within" if abs(ov - tv) <= 0.1 * abs(tv) else "outside"
+
+
+def _figure(src: str, caption: str, width: int) -> str:
+    return (f"<figure><img src='{html.escape(src)}' width={width} alt='{html.escape(caption)}'>"
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+
+
 def render_html(r: dict, out: Path) -> str:
+    """index.html as a document: a contents list, the SECTIONS with anchors, every figure with a
+    caption, Table 6 with each of our cells coloured by its agreement with the thesis."""
     esc = html.escape
     colour = {"holds": "#9f9", "does not hold": "#f99", "not comparable": "#ddd"}
+    heading = dict(SECTIONS)
     parts = [f"<h1>NMS driver model: thesis chapters 5-7 beside ours</h1><p>Built in {r['wall']:.0f} s "
-             f"({r['computed']} runs computed, {r['cached']} from the cache).</p><h2>Model interpretations</h2><ul>"]
+             f"({r['computed']} runs computed, {r['cached']} from the cache).</p><nav><h2 id='contents'>Contents</h2><ol>"]
+    parts += [f"<li><a href='#{anchor}'>{esc(title)}</a></li>" for anchor, title in SECTIONS]
+    parts.append(f"</ol></nav><h2 id='interpretations'>{heading['interpretations']}</h2><ul>")
     parts += [f"<li>{esc(x)}</li>" for x in INTERPRETATIONS]
-    parts.append("</ul><p>Details: docs/interpretations.md of the repository.</p><h2>Claims</h2><table><tr><th>section</th><th>claim</th><th>verdict</th><th>ours</th><th>reason</th></tr>")
+    parts.append(f"</ul><p>Details: docs/interpretations.md of the repository.</p><h2 id='claims'>{heading['claims']}</h2>"
+                 "<table><tr><th>section</th><th>claim</th><th>verdict</th><th>ours</th><th>reason</th></tr>")
     for claim, verdict, detail in r["verdicts"]:
         parts.append(f"<tr><td>{claim.section}</td><td>{esc(claim.text)}</td><td style='background:{colour[verdict]}'>"
                      f"{verdict}</td><td>{esc(detail)}</td><td>{esc(claim.explanation)}</td></tr>")
     c = r["counts"]
-    parts.append(f"</table><h2>Table 6</h2><p>{c['compared']} of {c['cells']} cells comparable; {c['within_10_percent']} "
-                 f"within 10 % of the thesis; {c['trends_agree']} of {c['trends_compared']} trends agree. "
-                 "<a href='table6/table.html'>Our Table 6, coloured as the thesis</a>.</p><table><tr><th>scenario</th>"
+    key = "".join(f"<span style='background:{bg}'>{esc(text)}</span>" for bg, text in AGREEMENT.values())
+    parts.append(f"</table><h2 id='table6'>{heading['table6']}</h2><p>{c['compared']} of {c['cells']} cells comparable; "
+                 f"{c['within_10_percent']} within 10 % of the thesis; {c['trends_agree']} of {c['trends_compared']} "
+                 "trends agree. <a href='table6/table.html'>Our Table 6, coloured as the thesis</a>.</p>"
+                 f"<p class='key'>Ours against the thesis: {key}</p><table><tr><th>scenario</th>"
                  "<th>parameter</th><th>value</th><th>environment</th><th>cost</th><th>ours</th><th>thesis</th><th>delta</th></tr>")
     for plant, par, value, env, cost, ov, tv in r["cells"]:
         delta = f"{ov - tv:+.3g}" if ov is not None and tv is not None else ""
+        bg = AGREEMENT[_agreement(ov, tv)][0]
         parts.append(f"<tr><td>{plant}</td><td>{par}</td><td>{value}</td><td>{env}</td><td>{cost}</td>"
-                     f"<td>{_v(ov)}</td><td>{_v(tv)}</td><td>{delta}</td></tr>")
-    parts.append("</table><h2>Optima</h2>")
+                     f"<td style='background:{bg}'>{_v(ov)}</td><td>{_v(tv)}</td><td>{delta}</td></tr>")
+    parts.append(f"</table><h2 id='optima'>{heading['optima']}</h2>")
     for name in r["optima"]:
         for png in sorted((out / f"optimize_{name}").glob("*.png")):
-            parts.append(f"<img src='{png.relative_to(out)}' width=560>")
-    parts.append("<h2>Figures</h2>")
+            parts.append(_figure(str(png.relative_to(out)), f"optimizations/{name}.toml: the optimum of "
+                                 f"{png.stem.removeprefix('optimum_')} per mood and environment", 560))
+    parts.append(f"<h2 id='figures'>{heading['figures']}</h2>")
     for title, png in r["figures"].items():
-        parts.append(f"<h3>{esc(title)}</h3><img src='{png.name}' width=640>")
+        runs = ", ".join(FIGURE_RUNS.get(title, ()))
+        parts.append(f"<h3>{esc(title)}</h3>" + _figure(png.name, f"{title}: our runs {runs} overlaid (status in "
+                                                          "the legend); angles in deg.", 640))
     for png in r["bode"]:
-        parts.append(f"<h3>{esc(png.stem)}</h3><img src='{png.name}' width=560>")
+        parts.append(f"<h3>{esc(png.stem)}</h3>" + _figure(png.name, FIGURE_CAPTIONS.get(png.stem, png.stem), 560))
     parts.append(feel_html(r, out))
-    style = "table{border-collapse:collapse;font:12px sans-serif}td,th{border:1px solid #999;padding:2px 5px}"
-    return f"<!doctype html><meta charset=utf-8><title>NMS driver report</title><style>{style}</style>{''.join(parts)}\n"
+    return (f"<!doctype html><html lang=en><meta charset=utf-8><title>NMS driver report</title><style>{STYLE}</style>"
+            f"{''.join(parts)}\n")
+
+
+FEEL_CAPTIONS = {"weave_loops": "ISO 13674-1 weave, the last cycles: hand torque and steering-wheel angle against "
+                                "a_y, torque against angle; arrows give the direction in time.",
+                 "step_response": "ISO 7401 step steer: angle, yaw rate and a_y as fractions of their steady values.",
+                 "bode": "ISO 7401 frequency response: gains normalised at the lowest frequency (the legend gives "
+                         "that gain), phases in deg.",
+                 "circle": "ISO 4138 constant-speed circle: angle and hand torque against a_y."}
 
 
 def feel_html(r: dict, out: Path) -> str:
     esc, f = html.escape, r["feel"]
     mark = {True: "inside", False: "<b style='color:#c00'>outside</b>", None: ""}
-    parts = ["<h2>Steering feel: the ISO tests (beyond the thesis)</h2><table><tr><th>weave metric</th><th>published</th>"
+    parts = ["<h2 id='steering-feel'>Steering feel: the ISO tests (beyond the thesis)</h2><table><tr><th>weave metric</th><th>published</th>"
              "<th colspan=2>Table 2</th><th colspan=2>typical car</th><th>source</th></tr>"]
     for metric, lo, hi, typical, t2, in2, ty, inty, source in f["ranges"]:
         parts.append(f"<tr><td>{metric}</td><td>{_range(lo, hi, typical)}</td><td>{_n(t2)}</td><td>{mark[in2]}</td>"
@@ -132,10 +183,15 @@ def feel_html(r: dict, out: Path) -> str:
     parts.append("</table><p>ISO 3888-1: " + ", ".join(f"{n} {s['metrics'].get('iso3888_1', '')} "
                  f"({s['metrics'].get('cones_struck', '')} cones)" for n, s in r["lane_changes"].items()) + "</p>")
     for folder, png in f["plots"].items():
-        parts.append(f"<h3>{esc(folder)}</h3><img src='{png.relative_to(out)}' width=760>")
+        parts.append(f"<h3>{esc(folder)}</h3>" + _figure(str(png.relative_to(out)), f"{folder}: "
+                                                           f"{FEEL_CAPTIONS.get(png.stem, png.stem)}", 760))
     o = f["target"][0]
-    parts.append(f"<h3>Feel beside the costs</h3><img src='{f['gradient_vs_pw'].name}' width=900>"
-                 "<p><a href='steering_feel/table.html'>The steering_feel sweep</a>. Feel target: "
-                 f"{esc(o['parameter'])} = {fmt(o['optimum'])}.</p>"
-                 f"<img src='optimize_steering_feel/optimum_{o['parameter']}.png' width=640>")
+    parts.append("<h3>Feel beside the costs</h3>" + _figure(
+        f["gradient_vs_pw"].name, "The weave's torque gradient at 0 g (blue, published range shaded) and the lane "
+        "change's PW (red) over each chapter-7 parameter, Table 2's car and the typical car; the PW optimum of "
+        "chapter 7 as a vertical line.", 900)
+        + "<p><a href='steering_feel/table.html'>The steering_feel sweep</a>. Feel target: "
+        f"{esc(o['parameter'])} = {fmt(o['optimum'])}.</p>"
+        + _figure(f"optimize_steering_feel/optimum_{o['parameter']}.png", f"The feel target: {o['parameter']} for "
+                  "a 20 Nm/g torque gradient under the lane-change cost limit.", 640))
     return "".join(parts)
