@@ -153,3 +153,18 @@ def test_the_path_plot_marks_the_struck_cones_and_the_verdict(tmp_path, monkeypa
     assert len(lines["cone"].get_xdata()) == 44 and len(lines["struck cone (5)"].get_xdata()) == 5
     assert lines["struck cone (5)"].get_color() == "red"
     assert lines["struck cone (5)"].get_markersize() > lines["cone"].get_markersize()
+
+
+def test_the_struck_cones_are_named_by_lane_and_edge_and_the_verdict_says_why():
+    from cosim.nms.results.cones import cone_sites
+    from cosim.nms.results.metrics import iso3888_1_reason
+    lanes = [LANE, (30.0, 55.0, 3.0, 2.47)]                   # 6 cones per edge, then 10 per edge
+    assert cone_sites(lanes, np.array([0, 5, 6, 12, 31])) == [(1, "right", 2), (1, "left", 1), (2, "right", 1),
+                                                              (2, "left", 1)]
+    X, Y, psi = straight_path(EDGE)                          # the body along lane 1's left cone line
+    hit = cone_strikes(X, Y, psi, cone_positions([LANE]), L, W)
+    assert iso3888_1_reason(hit, [LANE], (L, W), 1.1) == ("fail: the 4.7 m x 1.85 m body struck 6 of the 12 cones "
+                                                         "(6 on lane 1's left edge); the path leaves the road's centre "
+                                                         "line by up to 1.10 m and a pass strikes none (docs/results.md)")
+    clear = cone_strikes(*straight_path(0.0), cone_positions([LANE]), L, W)
+    assert iso3888_1_reason(clear, [LANE], (L, W), 0.0) == "pass: the 4.7 m x 1.85 m body struck none of the 12 cones"

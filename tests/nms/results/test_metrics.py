@@ -41,3 +41,15 @@ def test_normalised_costs_use_the_reference_runs_e_for_both_pw():
     assert n["P"] == pytest.approx(4.0) and n["MW"] == pytest.approx(36 / 9)
     assert n["PW"] == pytest.approx((1.0 + 0.5) ** 2 / (3.0 + 0.5) ** 2)       # both with the reference's e = 1
     assert n["TOT"] == pytest.approx(n["P"] + n["MW"] + n["PW"])
+
+
+def test_a_driver_following_an_imposed_angle_gets_no_path_metrics_and_no_cones():
+    from nms_models.road import iso3888_1
+    road, cones = iso3888_1()
+    data = table() | {"vehicle.psi": np.zeros(101)}
+    followed = compute(data, road, "ok", 0.5, cones=cones)
+    imposed = compute(data, road, "ok", 0.5, cones=cones, follows_road=False)
+    for key in ("max_abs_lateral_error_m", "J_P", "cones_struck", "iso3888_1", "iso3888_1_reason"):
+        assert key in followed and key not in imposed
+    assert {k: v for k, v in followed.items() if k in imposed} == imposed      # the rest unchanged
+    assert math.isnan(normalised(imposed, imposed)["P"]) and normalised(imposed, imposed)["MW"] == 1.0
