@@ -99,8 +99,11 @@ def plot_run(data: dict, road, cones, title: str, out: Path, driver_values=None,
             if label in labels:
                 ax.plot(t, data[col], label=label)
         ax.set(ylabel="torque [N m]")
-        ax.legend(loc="best", ncol=3, fontsize=8, title_fontsize=8,
-                  title=f"zero throughout, not drawn: {', '.join(zero)}" if zero and ax is axes[0, 0] else None)
+        if ax.lines:
+            ax.legend(loc="best", ncol=3, fontsize=8, title_fontsize=8,
+                      title=f"zero throughout, not drawn: {', '.join(zero)}" if zero and ax is axes[0, 0] else None)
+        else:                                   # every driver torque zero: the run had nothing to steer
+            ax.text(0.5, 0.5, "every driver torque is zero throughout", ha="center", transform=ax.transAxes)
         ax.grid(alpha=.3)
     axes[0, 0].set_title(f"{title}: driver torques")
     if small:
