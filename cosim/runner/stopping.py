@@ -66,4 +66,5 @@ def progress_line(execution: Execution, stop_time: float, label: str):
         yield
     finally:
         execution.step_finished = inner
+        bar.update(max(0.0, getattr(execution, "time", shown[0]) - shown[0]))     # where the run ended
         bar.close()
