@@ -8,6 +8,7 @@ extrapolates them itself from the samples it receives.
 from __future__ import annotations
 
 import math
+from time import perf_counter as wallclock_now
 
 from .errors import FmuCallFailed, StopRun, UserError
 
@@ -33,6 +34,9 @@ class FixedStepAlgorithm:
         if not step > 0:
             raise UserError("numerics", "step", f"macro step must be > 0 s, got {step!r}", "give e.g. 0.001")
         self.h = step
+
+    def macro_steps(self, ticks: int) -> int:
+        return ticks
 
     def setup(self, system, slaves: dict, manipulators):
         """Prepare the exchange and the steppers once the instances exist (the hot path
@@ -111,3 +115,196 @@ def non_finite(instance: str, ports: list, values, t: float):
             name = port if port == variable else f"{port} (FMU variable {variable})"
             raise StopRun("failed", f"t = {t:.4f} s: {instance}: output {name} is {x}: the FMU diverged "
                           "or is broken; no later value was recorded")
+
+
+class AdaptiveStepAlgorithm:
+    """Jacobi stepping whose macro step follows an estimate of the coupling error.
+
+    The error estimate of a macro step from t_k to t_k + H is each connected output's defect
+    against the line through its last two accepted samples, the line an FMU that extrapolates
+    its inputs linearly (or a higher order hold) follows inside the step:
+        d = y(t_k + H) - [y(t_k) + (y(t_k) - y(t_k-1)) H / H_k-1],   d ~ H^2 y''
+    in units of the signal's peak so far (|y| of every accepted sample; the FMI nominal as its
+    floor), and err = max |d| / (tolerance * peak) over the connections: err <= 1 is accepted.
+
+    The steps are a ladder that fits the output interval: top = output_interval / m (m the
+    fewest steps per interval within max_step), halved down to min_step. Every step ends on a
+    whole multiple of itself, so that every output point is a step end (outputs are recorded,
+    never interpolated) and each FMU sees a handful of distinct steps (an FMU may discretise
+    anew whenever the step changes). The execution counts time in ticks of the smallest step.
+
+    Controller (PI on the log step; err ~ H^3, so K_I = 1/3, with a small K_P; then the rung
+    at or below): H_ideal = H * SAFETY * err^-K_I * (err_prev / err)^K_P, growth at most one
+    rung per step and only after GROW_AFTER accepted steps in a row that allow it. A step with
+    err > 1 is rolled back through the FMUs' state (fmi2GetFMUstate / fmi2SetFMUstate, in
+    memory) and taken again at half the step, down to min_step; where an FMU cannot get and set
+    its state, it is accepted and the next step halves (rollback is off, and `notice` says so).
+    """
+
+    name = "adaptive Jacobi"
+    SAFETY = 0.8
+    K_I, K_P = 1 / 3, 0.1
+    GROW_AFTER = 3
+    RISK = 0.5                         # predicted err above which the state is saved before the step
+    RUNGS = 5                          # default min_step: the top rung / 2^(RUNGS - 1)
+
+    def __init__(self, tolerance: float, max_step: float, output_interval: float, min_step: float | None = None):
+        for field, value in (("tolerance", tolerance), ("max_step", max_step), ("output_interval", output_interval)):
+            if not (isinstance(value, (int, float)) and 0 < value < _INF):
+                raise UserError("numerics", field, f"must be a finite number > 0, got {value!r}",
+                                "give e.g. --tolerance 1e-3")
+        per_interval = max(1, math.ceil(output_interval / max_step - 1e-9))
+        top = output_interval / per_interval
+        rungs = self.RUNGS if min_step is None else max(1, 1 + int(math.floor(math.log2(top / min_step) + 1e-9)))
+        self.tolerance, self.top = float(tolerance), top
+        self.h = top / 2 ** (rungs - 1)            # the tick: the smallest step; Execution's time = k * h
+        self.max_ticks = 2 ** (rungs - 1)
+        self.ticks = 1                             # the step now, in ticks; it starts at the smallest
+        self.accepted = self.rejected = 0
+        self.steps_taken = []                      # (t_k, H, err) of every accepted step
+        self.rollback, self.notice = True, ""
+        self.save_seconds = 0.0                    # wall time of the state saves and restores
+        self.restores = 0
+
+    def setup(self, system, slaves: dict, manipulators):
+        self.exchange = _compile_exchange(system, slaves, manipulators)
+        self._steppers = [(name, raw(s.fmu, "fmi2DoStep"), s.fmu.component) for name, s in slaves.items()]
+        fixed = [name for name, s in slaves.items() if not s.md.coSimulation.canHandleVariableCommunicationStepSize]
+        if fixed:
+            raise UserError(str(slaves[fixed[0]].path), fixed[0], "the FMU does not declare "
+                            "canHandleVariableCommunicationStepSize", "run it with the fixed-step algorithm")
+        no_state = [name for name, s in slaves.items() if not s.md.coSimulation.canGetAndSetFMUstate]
+        if no_state:
+            self.rollback = False
+            self.notice = (f"adaptive step without rollback: {', '.join(no_state)} cannot get and set its FMU state; "
+                           "a step above the tolerance is kept and the next one halved")
+        self._reader, self._scale = _connected_outputs(system, slaves)
+        self._peak = list(self._scale)
+        self._y1 = self._y0 = None                 # the connected outputs at t_k and t_k-1
+        self._h_prev, self._err_prev, self._grow = None, 1.0, 0
+        self._slaves = slaves
+
+    def macro_steps(self, ticks: int) -> int:
+        return self.accepted + self.rejected
+
+    def do_step(self, t: float):
+        h = self.ticks * self.h
+        for name, do_step, comp in self._steppers:
+            status = do_step(comp, t, h, 1)
+            if status > 1:                     # fmi2Discard or worse: the step did not happen
+                raise FmuCallFailed(name, "fmi2DoStep", status)
+
+    def advance(self, execution):
+        """One accepted macro step of the execution from its time (rejected ones rolled back)."""
+        k, t = execution.k, execution.time
+        if self._y1 is None:
+            self._y1 = self._reader()
+        self.ticks = min(self.ticks, execution.k_end - k)
+        # the state is saved only before a step whose error, predicted from the last one (err ~ H^3),
+        # may exceed the tolerance: a save of our driver FMU costs as much as ~40 macro steps
+        risky = self._err_prev * (self.ticks * self.h / (self._h_prev or self.h)) ** 3 > self.RISK
+        saved = self._save() if self.rollback and risky else None
+        try:
+            while True:
+                self.do_step(t)
+                y = self._reader()
+                err = self._error(y)
+                if err <= 1.0 or self.ticks == 1 or saved is None:
+                    break
+                self.rejected += 1
+                self._restore(saved)
+                self.ticks //= 2
+        finally:
+            if saved is not None:
+                for slave, state in saved:
+                    slave.fmu.freeFMUstate(state)
+        self._accept(t, y, err, k)
+        execution.k = k + self._taken
+        execution.after_step()
+
+    def _accept(self, t, y, err, k):
+        h = self.ticks * self.h
+        self.accepted += 1
+        self._taken = self.ticks
+        self.steps_taken.append((t, h, err))
+        self._y0, self._y1, self._h_prev = self._y1, y, h
+        self._peak = [max(p, abs(v)) for p, v in zip(self._peak, y)]
+        if err > 1.0:                                  # kept without rollback, or at the smallest step
+            self.ticks = max(1, self.ticks // 2)
+            self._grow, self._err_prev = 0, err
+            return
+        e = max(err, 1e-10)
+        ideal = self.SAFETY * e ** -self.K_I * (self._err_prev / e) ** self.K_P
+        self._err_prev = e
+        if ideal >= 2.0:
+            self._grow += 1
+            end = k + self.ticks                        # a doubled step must end on its own multiple
+            if self._grow >= self.GROW_AFTER and self.ticks < self.max_ticks and end % (2 * self.ticks) == 0:
+                self.ticks *= 2
+                self._grow = 0
+        else:
+            self._grow = 0
+            while ideal < 1.0 and self.ticks > 1:
+                self.ticks //= 2
+                ideal *= 2.0
+
+    def _error(self, y) -> float:
+        """err of the step just taken (y: the connected outputs at its end); 0 without two samples."""
+        y0, y1 = self._y0, self._y1
+        if y0 is None:
+            return 0.0
+        ratio = self.ticks * self.h / self._h_prev
+        worst = 0.0
+        for a, b, c, peak in zip(y0, y1, y, self._peak):
+            d = abs(c - b - (b - a) * ratio) / max(peak, abs(c))
+            if d > worst:
+                worst = d
+        return worst * (self.ticks / self.max_ticks) / self.tolerance
+
+    def _save(self):
+        start = wallclock_now()
+        saved = [(s, s.fmu.getFMUstate()) for s in self._slaves.values()]
+        self.save_seconds += wallclock_now() - start
+        return saved
+
+    def _restore(self, saved):
+        start = wallclock_now()
+        for slave, state in saved:
+            slave.fmu.setFMUstate(state)
+        self.restores += 1
+        self.save_seconds += wallclock_now() - start
+
+    def describe(self) -> dict:
+        """What the run's summary records of the steps taken."""
+        steps = [h for _, h, _ in self.steps_taken]
+        return {"tolerance": self.tolerance, "macro_steps": self.accepted + self.rejected,
+                "accepted": self.accepted, "rejected": self.rejected,
+                "min_step_taken": min(steps) if steps else None, "max_step_taken": max(steps) if steps else None,
+                "step_ladder": [self.top / 2 ** j for j in range(int(math.log2(self.max_ticks)) + 1)],
+                "rollback": self.rollback, "state_save_restore_seconds": round(self.save_seconds, 4)}
+
+
+def _connected_outputs(system, slaves):
+    """(read(): the list of every connected output's value, their floors for the peak): the
+    FMI nominal of each variable, or 1e-9 where none is declared."""
+    sources = {}
+    for c in system.connections:
+        var = system.instances[c.source[0]].port(c.source[1]).variable
+        names = sources.setdefault(c.source[0], [])
+        if var not in names:
+            names.append(var)
+    io, floors = [], []
+    for name, names in sources.items():
+        fmu = slaves[name].fmu
+        io.append((raw(fmu, "fmi2GetReal"), fmu.component, *slaves[name].real_io(names)))
+        for v in names:
+            nominal = getattr(slaves[name].variables[v], "nominal", None)
+            floors.append(abs(float(nominal)) if nominal not in (None, "") else 1e-9)
+
+    def read():
+        values = []
+        for get, comp, vrs, buf, n in io:
+            get(comp, vrs, n, buf)
+            values.extend(buf)
+        return values
+    return read, floors

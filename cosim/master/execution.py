@@ -24,7 +24,7 @@ import time as wallclock
 from contextlib import nullcontext
 from dataclasses import dataclass
 
-from .algorithm import FixedStepAlgorithm, non_finite, raw
+from .algorithm import AdaptiveStepAlgorithm, FixedStepAlgorithm, non_finite, raw
 from .errors import FmuCallFailed, StopRun, UserError
 from .slave import Slave
 from .system import SystemStructure
@@ -68,7 +68,10 @@ class Execution:
         for name, inst in system.instances.items():
             self.slaves[name].model.check_start_values(inst.start_values, inst.where, name)
         self.k, self.result = 0, None
+        self.k_end = 0                     # the tick simulate_until steps to (an adaptive step ends there at the latest)
         self._wall0 = None
+        if isinstance(algorithm, AdaptiveStepAlgorithm):   # k counts its ticks; one step() is one accepted macro step
+            self.step = lambda: algorithm.advance(self)
 
     # -- set-up queries ----------------------------------------------------------------
     def resolve(self, instance: str, port: str, causality: tuple[str, ...]):
@@ -124,6 +127,10 @@ class Execution:
         self.k += 1
         self._exchange_and_observe()
 
+    def after_step(self):
+        """The exchange (and observation) at the time a step of the algorithm's own ended."""
+        self._exchange_and_observe()
+
     def _exchange_and_observe(self):
         t = self.time
         self.algorithm.exchange(t)
@@ -139,7 +146,7 @@ class Execution:
             raise RuntimeError("initialize() the execution first")
         if self.result is not None and self.result.status != "ok":
             raise RuntimeError(f"the execution has ended ({self.result.status})")
-        n = int(round(t_end / self.algorithm.h))
+        n = self.k_end = int(round(t_end / self.algorithm.h))
         step, finished = self.step, self.step_finished
         try:
             with self.fmu_calls():
@@ -225,7 +232,7 @@ class Execution:
     # -- internals ----------------------------------------------------------------------
     def _result(self, status, message) -> RunResult:
         wall = wallclock.perf_counter() - self._wall0 if self._wall0 is not None else 0.0
-        return RunResult(status, message, self.time, wall, self.k)
+        return RunResult(status, message, self.time, wall, self.algorithm.macro_steps(self.k))
 
     def _failed(self, err) -> RunResult:
         """An FMU refused a call: the root cause is the FMU's own first error message (the
@@ -273,7 +280,7 @@ class Execution:
                 non_finite(instance, [(port, variable)], [x], self.time)
 
 
-_DO_STEP = FixedStepAlgorithm.do_step.__code__
+_DO_STEPS = (FixedStepAlgorithm.do_step.__code__, AdaptiveStepAlgorithm.do_step.__code__)
 _SAMPLE = next(c for c in Execution._sampler.__code__.co_consts if getattr(c, "co_name", None) == "sample")
 
 
@@ -293,7 +300,7 @@ def fmu_call_in(frame):
     change inside one call)."""
     while frame is not None:
         code = frame.f_code
-        if code is _DO_STEP:
+        if code in _DO_STEPS:
             return frame, frame.f_locals.get("name"), "fmi2DoStep"
         if code.co_filename == "<exchange>":
             call = frame.f_globals.get("FMU_CALLS", {}).get(frame.f_lineno)

@@ -10,7 +10,7 @@ import zlib
 from pathlib import Path
 
 from ... import resources
-from ...master import FixedStepAlgorithm, Instance, Manipulator, SystemStructure, UserError
+from ...master import AdaptiveStepAlgorithm, FixedStepAlgorithm, Instance, Manipulator, SystemStructure, UserError
 from ...master.model_description import ModelDescription
 from ...runner.stopping import interruptible
 from ..scenarios import Scenario
@@ -95,9 +95,12 @@ def check_values(sc: Scenario, system: SystemStructure, swapped: bool = False):
             check_amplitude(spec, unit, str(sc.file), f"input[{i}]")
 
 
-def prepare(sc: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, vehicle_file=None, observers=(), vehicle=None):
+def prepare(sc: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, vehicle_file=None, observers=(), vehicle=None,
+            tolerance: float | None = None):
     """(Execution, road, cones) ready to run, every port and start value checked; vehicle: a
-    SwappedVehicle already set up (else one from vehicle_file, if given)."""
+    SwappedVehicle already set up (else one from vehicle_file, if given); tolerance: the
+    error-controlled master (AdaptiveStepAlgorithm up to the scenario's max_stable_step) instead
+    of the fixed step."""
     if vehicle is None and vehicle_file:
         vehicle = swapped_vehicle(sc, vehicle_file)
     check_built(Path(fmu_dir), [i for i in wiring.INSTANCES if not (vehicle and i == "vehicle")])
@@ -105,6 +108,9 @@ def prepare(sc: Scenario, fmu_dir: Path = DEFAULT_FMU_DIR, vehicle_file=None, ob
     check_values(sc, system, swapped=vehicle is not None)
     road, cones, follows_road = wiring.road_of(system.instances["driver"].start_values)
     watch = ControllabilityWatch(road if follows_road else None)
-    execution = interruptible(system, FixedStepAlgorithm(sc.numerics.step), sc.numerics.output_interval,
+    n = sc.numerics
+    algorithm = FixedStepAlgorithm(n.step) if tolerance is None else \
+        AdaptiveStepAlgorithm(tolerance, n.max_stable_step, n.output_interval)
+    execution = interruptible(system, algorithm, sc.numerics.output_interval,
                               manipulators, [*observers, watch])
     return execution, road, cones
