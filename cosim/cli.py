@@ -84,6 +84,12 @@ def main(argv=None) -> int:
     r.add_argument("--allow-large", action="store_true",
                    help="run even beyond the size limits that refuse an absurd run before it starts")
     r.add_argument("--timeout", type=_seconds, default=None, help=TIMEOUT_HELP)
+    r.add_argument("--error-estimate", action="store_true",
+                   help="estimate the coupling error of every output (two companion runs; summary.json coupling_error)")
+    r.add_argument("--algorithm", choices=("fixed", "adaptive"), default="fixed",
+                   help="fixed macro step (default) or the error-controlled adaptive master")
+    r.add_argument("--tolerance", type=float, default=None,
+                   help="adaptive master: the tolerance of the coupling error per macro step (default 1e-3)")
     idf = sub.add_parser("identify", help="the equivalent linear bicycle of your vehicle FMU, for the driver")
     idf.add_argument("--vehicle", required=True, help="TOML mapping of your own vehicle FMU (cosim run --vehicle)")
     idf.add_argument("--speed", type=float, default=None,
@@ -224,11 +230,39 @@ def _dispatch(args) -> int:
     fmu_dir = Path(args.fmus) if args.fmus else DEFAULT_FMU_DIR
     from .studies.runs import reference_costs
     costs = reference_costs(sc, fmu_dir, vehicle=args.vehicle, sets=args.set)
+    tolerance = _tolerance(args)
     summary = run.run(sc, out, fmu_dir=fmu_dir, vehicle_file=args.vehicle, plots=not args.no_plots,
-                      extra_metrics=costs)
+                      extra_metrics=costs, error_estimate=args.error_estimate, tolerance=tolerance)
     print(dumps({"scenario": summary.record["scenario"], "status": summary.status.value,
                  "out": str(out), **summary.metrics}, indent=1))
+    _print_coupling(summary)
     return _outcome(summary, out)
+
+
+def _tolerance(args) -> float | None:
+    """--algorithm adaptive's tolerance (default 1e-3); --tolerance alone is refused."""
+    from .master import UserError
+    if args.algorithm == "fixed":
+        if args.tolerance is not None:
+            raise UserError("--tolerance", "--algorithm", "a tolerance is for the adaptive master only",
+                            "add --algorithm adaptive, or leave out --tolerance")
+        return None
+    tolerance = 1e-3 if args.tolerance is None else args.tolerance
+    if not 0 < tolerance < 1:
+        raise UserError("--tolerance", "tolerance", f"must be in (0, 1), got {tolerance!r}", "give e.g. 1e-3")
+    return tolerance
+
+
+def _print_coupling(summary):
+    """The coupling error's line (with --error-estimate) and the indicator's warnings (stderr)."""
+    from .nms.system.coupling import headline
+    line = headline(summary)
+    if line:
+        print(line)
+    for warning in (summary.get("coupling_indicator") or {}).get("warnings", []):
+        print(f"cosim: warning: {warning}", file=sys.stderr)
+    if summary.get("coupling_notice"):
+        print(f"cosim: note: {summary['coupling_notice']}", file=sys.stderr)
 
 
 def _identify(args) -> int:

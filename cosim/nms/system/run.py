@@ -14,6 +14,7 @@ from ..results import metrics
 from ..results.plots import PLOT_FILES    # the names only: matplotlib loads on the first plot
 from ..scenarios import Scenario, check_size, estimate
 from ..vehicles.swapped import swapped_vehicle
+from . import coupling
 from .build import DEFAULT_FMU_DIR, prepare
 from .calibrate import PREALLOCATED_ROWS, calibrate
 
@@ -24,7 +25,8 @@ RUN_FILES = ("results.csv", "summary.json", *PLOT_FILES)
 
 
 def run(sc: Scenario, out: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, vehicle_file=None,
-        plots=True, extra_metrics=None, identify_cache: Path | None = None) -> RunSummary:
+        plots=True, extra_metrics=None, identify_cache: Path | None = None, error_estimate: bool = False,
+        tolerance: float | None = None) -> RunSummary:
     """Run a scenario; with `out`, write results.csv, summary.json and the plots there.
 
     Everything is checked before the output folder is touched. The files are written into the
@@ -33,7 +35,8 @@ def run(sc: Scenario, out: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, 
     interrupted); a run that fails before its first sample leaves the folder as it was
     (cosim/runner/flow.py). extra_metrics(summary) -> dict: metrics added to a run that is ok
     (the normalised costs). identify_cache: the folder of a swapped vehicle's identification
-    cache (default: identified/ in the default run cache).
+    cache (default: identified/ in the default run cache). error_estimate: summary.json gets
+    coupling_error from two companion runs (coupling.py); tolerance: the error-controlled master.
     """
     check_size(sc)
     series = TimeSeries(rows=min(estimate(sc)["rows"], PREALLOCATED_ROWS))
@@ -44,7 +47,7 @@ def run(sc: Scenario, out: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, 
                                  "metrics": {}})
     calibration = [calibrate(sc, i, fmu_dir, vehicle) for i, spec in enumerate(sc.experiment.inputs)
                    if "calibrate" in spec]
-    execution, road, cones = prepare(sc, fmu_dir, observers=[series], vehicle=vehicle)
+    execution, road, cones = prepare(sc, fmu_dir, observers=[series], vehicle=vehicle, tolerance=tolerance)
     parameters = execution.parameter_values()
     head = {"scenario": sc.name, "status": Status.RUNNING, "thesis": sc.experiment.thesis,
             "step": sc.numerics.step, "duration": sc.experiment.duration, "metrics": {},
@@ -58,6 +61,7 @@ def run(sc: Scenario, out: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, 
         head["calibration"] = calibration
     folder = OutputFolder(out, "--out", owned=RUN_FILES) if out is not None else None
     analysis = ScenarioAnalysis(sc, series, road, cones, plots and folder is not None, extra_metrics)
+    analysis.coupling = coupling.CouplingCheck(sc, execution, fmu_dir, vehicle, error_estimate)
     return flow.execute(execution, sc.experiment.duration, RunSummary.begin(head), folder, analysis)
 
 
@@ -70,6 +74,7 @@ class ScenarioAnalysis:
         self.sc, self.series, self.road, self.cones = sc, series, road, cones
         self.plots, self.extra_metrics = plots, extra_metrics
         self.data = None
+        self.coupling = None
 
     def metrics(self, summary: RunSummary, result):
         sc, data = self.sc, self.series.table()
@@ -82,6 +87,8 @@ class ScenarioAnalysis:
                                           driver_values=summary.record["parameters"]["driver"])
         if self.extra_metrics is not None and ok:
             summary.metrics.update(self.extra_metrics(summary))
+        if self.coupling is not None:
+            self.coupling.record(summary, data, result)
         if sc.experiment.analysis and ok:
             from ..feel import iso_tests    # ISO steering-feel scenarios only
             try:
