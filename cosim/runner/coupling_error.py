@@ -24,9 +24,11 @@ import math
 import numpy as np
 
 ORDER_RANGE = (0.5, 4.0)       # a measured order outside it is not in the asymptotic range: clamped
-# the indicator warns above these (measured on dlc_80: 1 ms gives 2e-5 and 0.3 %, 4 ms 3e-4 and 4 %)
-DEFECT_WARN = 1e-4             # interface defect per macro step, of the signal's peak
-ENERGY_WARN = 0.02             # energy residual, of the energy through the bond
+# The indicator warns above these. Measured on dlc_80 (largest defect: T_hand; residual: hand
+# bond): 1 ms 9.8e-5 and 8.0e-5, 2 ms 3.9e-4 and 3.2e-4, 4 ms 1.6e-3 and 1.3e-3, where the
+# error is 7.7 mm of Y and 3.5 % of the hand torque's peak.
+DEFECT_WARN = 1e-3             # interface defect per macro step, of the signal's peak
+ENERGY_WARN = 1e-3             # energy residual, of the energy through the bond
 
 
 def companion_steps(h: float, interval: float, max_step: float) -> tuple[float, ...]:
@@ -93,9 +95,12 @@ def indicator(table: dict, step: float, connections, bonds=()) -> dict:
         worst = float(np.max(np.abs(d)))
         of_peak = worst / peak if peak > 0 else 0.0
         out["interface_defect"][f"{source} -> {target}"] = {"max_abs": worst, "of_peak": of_peak}
-        if of_peak > DEFECT_WARN:
-            out["warnings"].append(f"coupling: the interface defect of {source} is {of_peak:.1e} of its peak per "
-                                   f"macro step (above {DEFECT_WARN:g}): check with --error-estimate or a smaller --step")
+    if out["interface_defect"]:
+        name, worst = max(out["interface_defect"].items(), key=lambda item: item[1]["of_peak"])
+        if worst["of_peak"] > DEFECT_WARN:
+            out["warnings"].append(f"coupling: the interface defect of {name.split(' ')[0]} is {worst['of_peak']:.1e} "
+                                   f"of its peak per macro step (above {DEFECT_WARN:g}): check with --error-estimate "
+                                   "or a smaller --step")
     for effort, flow, is_rate in bonds:
         if effort not in table or flow not in table:
             continue
