@@ -233,7 +233,7 @@ class AdaptiveStepAlgorithm:
             self.ticks = max(1, self.ticks // 2)
             self._grow, self._err_prev = 0, err
             return
-        e = max(err, 1e-10)
+        e = max(err, 1e-3)          # far below the tolerance every error is as good: a bounded PI ratio
         ideal = self.SAFETY * e ** -self.K_I * (self._err_prev / e) ** self.K_P
         self._err_prev = e
         if ideal >= 2.0:
