@@ -133,17 +133,20 @@ class AdaptiveStepAlgorithm:
     never interpolated) and each FMU sees a handful of distinct steps (an FMU may discretise
     anew whenever the step changes). The execution counts time in ticks of the smallest step.
 
-    Controller (PI on the log step; err ~ H^3, so K_I = 1/3, with a small K_P; then the rung
-    at or below): H_ideal = H * SAFETY * err^-K_I * (err_prev / err)^K_P, growth at most one
-    rung per step and only after GROW_AFTER accepted steps in a row that allow it. A step with
-    err > 1 is rolled back through the FMUs' state (fmi2GetFMUstate / fmi2SetFMUstate, in
-    memory) and taken again at half the step, down to min_step; where an FMU cannot get and set
-    its state, it is accepted and the next step halves (rollback is off, and `notice` says so).
+    Controller (what measurement showed works on a ladder: a PI controller on the log step,
+    quantised to the rungs, flipped between two rungs, 1167 step changes in dlc_80; each change
+    costs an FMU that discretises anew 10-25 ms here): halve the next step when err > SHRINK,
+    double it (one rung, where it ends on its own multiple) after GROW_AFTER accepted steps in
+    a row whose error at twice the step, 4 err, stays below GROW. A step with err > 1 is rolled
+    back through the FMUs' state (fmi2GetFMUstate / fmi2SetFMUstate, in memory) and taken again
+    at half the step, down to min_step. The state is saved only before a step whose error,
+    predicted from the last, exceeds RISK (a save of our driver FMU costs ~3.5 ms, ~40 macro
+    steps). Where an FMU cannot get and set its state, a step above the tolerance is kept and
+    the next one halved (rollback is off, and `notice` says so).
     """
 
     name = "adaptive Jacobi"
-    SAFETY = 0.8
-    K_I, K_P = 1 / 3, 0.1
+    SHRINK, GROW = 0.5, 0.25           # halve above SHRINK; double when twice the step stays below GROW
     GROW_AFTER = 3
     RISK = 0.5                         # predicted err above which the state is saved before the step
     RUNGS = 5                          # default min_step: the top rung / 2^(RUNGS - 1)
@@ -200,9 +203,9 @@ class AdaptiveStepAlgorithm:
         if self._y1 is None:
             self._y1 = self._reader()
         self.ticks = min(self.ticks, execution.k_end - k)
-        # the state is saved only before a step whose error, predicted from the last one (err ~ H^3),
+        # the state is saved only before a step whose error, predicted from the last one (err ~ H^2),
         # may exceed the tolerance: a save of our driver FMU costs as much as ~40 macro steps
-        risky = self._err_prev * (self.ticks * self.h / (self._h_prev or self.h)) ** 3 > self.RISK
+        risky = self._err_prev * (self.ticks * self.h / (self._h_prev or self.h)) ** 2 > self.RISK
         saved = self._save() if self.rollback and risky else None
         try:
             while True:
@@ -229,24 +232,18 @@ class AdaptiveStepAlgorithm:
         self.steps_taken.append((t, h, err))
         self._y0, self._y1, self._h_prev = self._y1, y, h
         self._peak = [max(p, abs(v)) for p, v in zip(self._peak, y)]
-        if err > 1.0:                                  # kept without rollback, or at the smallest step
+        self._err_prev = err
+        if err > self.SHRINK:                          # predicted above the tolerance at this step
             self.ticks = max(1, self.ticks // 2)
-            self._grow, self._err_prev = 0, err
-            return
-        e = max(err, 1e-3)          # far below the tolerance every error is as good: a bounded PI ratio
-        ideal = self.SAFETY * e ** -self.K_I * (self._err_prev / e) ** self.K_P
-        self._err_prev = e
-        if ideal >= 2.0:
+            self._grow = 0
+        elif err * 4.0 < self.GROW and self.ticks < self.max_ticks:     # err ~ H^2: x4 at twice the step
             self._grow += 1
             end = k + self.ticks                        # a doubled step must end on its own multiple
-            if self._grow >= self.GROW_AFTER and self.ticks < self.max_ticks and end % (2 * self.ticks) == 0:
+            if self._grow >= self.GROW_AFTER and end % (2 * self.ticks) == 0:
                 self.ticks *= 2
                 self._grow = 0
         else:
             self._grow = 0
-            while ideal < 1.0 and self.ticks > 1:
-                self.ticks //= 2
-                ideal *= 2.0
 
     def _error(self, y) -> float:
         """err of the step just taken (y: the connected outputs at its end); 0 without two samples."""
@@ -259,7 +256,7 @@ class AdaptiveStepAlgorithm:
             d = abs(c - b - (b - a) * ratio) / max(peak, abs(c))
             if d > worst:
                 worst = d
-        return worst * (self.ticks / self.max_ticks) / self.tolerance
+        return worst / self.tolerance
 
     def _save(self):
         start = wallclock_now()

@@ -31,11 +31,11 @@ def system(fmus, sine="Sine"):
                            (Connection(("sine", "y"), ("integrator", "u")),))
 
 
-def run(fmus, sine="Sine", until=4.0, tol=TOL, safety=None):
-    """safety: an over-optimistic controller (SAFETY > 1) grows into steps it must reject."""
+def run(fmus, sine="Sine", until=4.0, tol=TOL, eager=False):
+    """eager: a controller that grows into steps it must reject (it never halves ahead)."""
     algorithm = AdaptiveStepAlgorithm(tol, max_step=OUTPUT, output_interval=OUTPUT)
-    if safety is not None:
-        algorithm.SAFETY, algorithm.RISK = safety, 0.0
+    if eager:
+        algorithm.SHRINK, algorithm.GROW, algorithm.RISK = 1.0, 8.0, 0.0
     series = TimeSeries()
     result = Execution(system(fmus, sine), algorithm, OUTPUT, observers=[series]).run(until=until)
     assert result.status == "ok", result.message
@@ -53,7 +53,7 @@ def test_the_step_grows_where_the_sine_is_straight_and_shrinks_at_its_peaks(fmus
 
 
 def test_the_error_of_every_step_is_the_closed_form_defect(fmus):
-    """err = |y(t+H) - line through y(t-Hp), y(t)| / peak so far * (H / top) / tol, recomputed from
+    """err = |y(t+H) - line through y(t-Hp), y(t)| / peak so far / tol, recomputed from
     sin alone; every accepted step within the tolerance (or at the smallest step)."""
     algorithm, _, _ = run(fmus)
     steps = algorithm.steps_taken
@@ -62,12 +62,12 @@ def test_the_error_of_every_step_is_the_closed_form_defect(fmus):
         y0, y1, y2 = math.sin(W * t1), math.sin(W * t2), math.sin(W * (t2 + h2))
         peak = max(peak, abs(math.sin(W * t1)), abs(y1))
         defect = abs(y2 - y1 - (y1 - y0) * h2 / h1) / max(peak, abs(y2))
-        assert err == pytest.approx(defect * (h2 / algorithm.top) / TOL, rel=1e-9, abs=1e-12)
+        assert err == pytest.approx(defect / TOL, rel=1e-9, abs=1e-12)
         assert err <= 1.0 or h2 <= algorithm.h * (1 + 1e-12)
 
 
 def test_rejected_steps_are_rolled_back_and_the_result_is_the_closed_form_of_the_accepted_ones(fmus):
-    algorithm, table, result = run(fmus, until=5.0, safety=6.0)
+    algorithm, table, result = run(fmus, until=5.0, eager=True)
     assert algorithm.rollback and algorithm.rejected > 0 and algorithm.restores == algorithm.rejected
     assert result.steps == algorithm.accepted + algorithm.rejected
     closed = sum(h * math.sin(W * t) for t, h, _ in algorithm.steps_taken)   # x += H u(t_k), u held
@@ -86,7 +86,7 @@ def test_outputs_are_recorded_on_the_output_points(fmus):
 
 
 def test_without_state_the_master_says_so_and_runs_without_rollback(fmus):
-    algorithm, table, _ = run(fmus, sine="Stateless", safety=6.0)
+    algorithm, table, _ = run(fmus, sine="Stateless", eager=True)
     assert not algorithm.rollback and algorithm.rejected == 0
     assert "sine" in algorithm.notice and "rollback" in algorithm.notice
     kept = [i for i, (_, _, err) in enumerate(algorithm.steps_taken) if err > 1]
