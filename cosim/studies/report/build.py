@@ -56,7 +56,8 @@ def build(out: Path, batch: Batch) -> dict:
     wall = time.perf_counter() - t0
     report = {"verdicts": verdicts, "counts": counts, "cells": cells, "optima": optima, "bode": bode,
               "figures": figures, "feel": steering_feel, "lane_changes": {n: r for n, r in runs.items() if n.startswith("dlc")},
-              "wall": wall, "computed": batch.computed, "cached": batch.cached}
+              "wall": wall, "computed": batch.computed, "cached": batch.cached,
+              "coupling": {name: summary.get("coupling_indicator") for name, (summary, _) in series.items()}}
     (out / "report.md").write_text(render_markdown(report))
     (out / "index.html").write_text(render_html(report, out))
     return report

@@ -114,6 +114,7 @@ def render_html(r: dict, out: Path) -> str:
         parts.append(f"<h3>{esc(title)}</h3><img src='{png.name}' width=640>")
     for png in r["bode"]:
         parts.append(f"<h3>{esc(png.stem)}</h3><img src='{png.name}' width=560>")
+    parts.append(coupling_html(r))
     parts.append(feel_html(r, out))
     style = "table{border-collapse:collapse;font:12px sans-serif}td,th{border:1px solid #999;padding:2px 5px}"
     return f"<!doctype html><meta charset=utf-8><title>NMS driver report</title><style>{style}</style>{''.join(parts)}\n"
@@ -139,3 +140,23 @@ def feel_html(r: dict, out: Path) -> str:
                  f"{esc(o['parameter'])} = {fmt(o['optimum'])}.</p>"
                  f"<img src='optimize_steering_feel/optimum_{o['parameter']}.png' width=640>")
     return "".join(parts)
+
+
+def coupling_html(r: dict) -> str:
+    """The coupling error indicator beside each figure run: its largest interface defect per
+    macro step (of the signal's peak) and the energy residual of each power bond."""
+    esc = html.escape
+    rows = []
+    for name, found in (r.get("coupling") or {}).items():
+        if not found or not found.get("interface_defect"):
+            continue
+        worst, defect = max(found["interface_defect"].items(), key=lambda item: item[1]["of_peak"])
+        bonds = ", ".join(f"{esc(b)} {v:.1e}" for b, v in found.get("energy_residual", {}).items())
+        rows.append(f"<tr><td>{esc(name)}</td><td>{esc(worst)}</td><td>{defect['of_peak']:.1e}</td><td>{bonds}</td></tr>")
+    if not rows:
+        return ""
+    return ("<h2>Coupling error of the figure runs</h2><p>The cheap indicator of every run (docs/numerics.md): the "
+            "largest interface defect of linear extrapolation per macro step, of the signal's peak, and the energy "
+            "residual on each power bond, of the energy through it. <code>cosim run --error-estimate</code> gives "
+            "the error itself.</p><table><tr><th>run</th><th>connection</th><th>defect</th><th>energy residual</th></tr>"
+            + "".join(rows) + "</table>")
