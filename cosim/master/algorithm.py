@@ -133,9 +133,9 @@ class AdaptiveStepAlgorithm:
     never interpolated) and each FMU sees a handful of distinct steps (an FMU may discretise
     anew whenever the step changes). The execution counts time in ticks of the smallest step.
 
-    Controller (what measurement showed works on a ladder: a PI controller on the log step,
-    quantised to the rungs, flipped between two rungs, 1167 step changes in dlc_80; each change
-    costs an FMU that discretises anew 10-25 ms here): halve the next step when err > SHRINK,
+    Controller (a PI controller on the log step, quantised to the rungs, flipped between two
+    rungs: 1167 step changes in dlc_80, and each change costs an FMU that discretises anew
+    10-25 ms here; this one changed 885 times in the same case): halve the next step when err > SHRINK,
     double it (one rung, where it ends on its own multiple) after GROW_AFTER accepted steps in
     a row whose error at twice the step, 4 err, stays below GROW. A step with err > 1 is rolled
     back through the FMUs' state (fmi2GetFMUstate / fmi2SetFMUstate, in memory) and taken again
@@ -151,7 +151,8 @@ class AdaptiveStepAlgorithm:
     RISK = 0.5                         # predicted err above which the state is saved before the step
     RUNGS = 5                          # default min_step: the top rung / 2^(RUNGS - 1)
 
-    def __init__(self, tolerance: float, max_step: float, output_interval: float, min_step: float | None = None):
+    def __init__(self, tolerance: float, max_step: float, output_interval: float, min_step: float | None = None,
+                 record_steps: bool = False):
         for field, value in (("tolerance", tolerance), ("max_step", max_step), ("output_interval", output_interval)):
             if not (isinstance(value, (int, float)) and 0 < value < _INF):
                 raise UserError("numerics", field, f"must be a finite number > 0, got {value!r}",
@@ -164,7 +165,8 @@ class AdaptiveStepAlgorithm:
         self.max_ticks = 2 ** (rungs - 1)
         self.ticks = 1                             # the step now, in ticks; it starts at the smallest
         self.accepted = self.rejected = 0
-        self.steps_taken = []                      # (t_k, H, err) of every accepted step
+        self.steps_taken = [] if record_steps else None    # (t_k, H, err) of every accepted step, if asked
+        self._smallest = self._largest = None
         self.rollback, self.notice = True, ""
         self.save_seconds = 0.0                    # wall time of the state saves and restores
         self.restores = 0
@@ -229,7 +231,10 @@ class AdaptiveStepAlgorithm:
         h = self.ticks * self.h
         self.accepted += 1
         self._taken = self.ticks
-        self.steps_taken.append((t, h, err))
+        if self.steps_taken is not None:
+            self.steps_taken.append((t, h, err))
+        self._smallest = h if self._smallest is None else min(self._smallest, h)
+        self._largest = h if self._largest is None else max(self._largest, h)
         self._y0, self._y1, self._h_prev = self._y1, y, h
         self._peak = [max(p, abs(v)) for p, v in zip(self._peak, y)]
         self._err_prev = err
@@ -273,10 +278,9 @@ class AdaptiveStepAlgorithm:
 
     def describe(self) -> dict:
         """What the run's summary records of the steps taken."""
-        steps = [h for _, h, _ in self.steps_taken]
         return {"tolerance": self.tolerance, "macro_steps": self.accepted + self.rejected,
                 "accepted": self.accepted, "rejected": self.rejected,
-                "min_step_taken": min(steps) if steps else None, "max_step_taken": max(steps) if steps else None,
+                "min_step_taken": self._smallest, "max_step_taken": self._largest,
                 "step_ladder": [self.top / 2 ** j for j in range(int(math.log2(self.max_ticks)) + 1)],
                 "rollback": self.rollback, "state_save_restore_seconds": round(self.save_seconds, 4)}
 

@@ -33,7 +33,7 @@ def system(fmus, sine="Sine"):
 
 def run(fmus, sine="Sine", until=4.0, tol=TOL, eager=False):
     """eager: a controller that grows into steps it must reject (it never halves ahead)."""
-    algorithm = AdaptiveStepAlgorithm(tol, max_step=OUTPUT, output_interval=OUTPUT)
+    algorithm = AdaptiveStepAlgorithm(tol, max_step=OUTPUT, output_interval=OUTPUT, record_steps=True)
     if eager:
         algorithm.SHRINK, algorithm.GROW, algorithm.RISK = 1.0, 8.0, 0.0
     series = TimeSeries()
