@@ -90,7 +90,8 @@ def _v(x):
 # The HTML report's sections in order: (anchor, heading); the contents list links each
 SECTIONS = (("interpretations", "Model interpretations"), ("claims", "Claims of chapters 5-7"),
             ("table6", "Table 6 beside the thesis"), ("optima", "Optima (Figs. 31-35, 37, 39, 40)"),
-            ("figures", "Figures"), ("steering-feel", "Steering feel: the ISO tests (beyond the thesis)"))
+            ("figures", "Figures"),
+            ("coupling", "Coupling error of the figure runs"), ("steering-feel", "Steering feel: the ISO tests (beyond the thesis)"))
 AGREEMENT = {"within": ("#bfb", "within 10 % of the thesis"), "outside": ("#fbb", "more than 10 % off"),
              "missing": ("#ddd", "not comparable (Uncontr. in one of the two)")}
 FIGURE_CAPTIONS = {"fig24_tyres": "Fig. 24: the axle characteristics, linear (60 kN/rad) and Pacejka (Table 3), "
@@ -157,6 +158,7 @@ def render_html(r: dict, out: Path) -> str:
                                                           "the legend); angles in deg.", 640))
     for png in r["bode"]:
         parts.append(f"<h3>{esc(png.stem)}</h3>" + _figure(png.name, FIGURE_CAPTIONS.get(png.stem, png.stem), 560))
+    parts.append(coupling_html(r))
     parts.append(feel_html(r, out))
     return (f"<!doctype html><html lang=en><meta charset=utf-8><title>NMS driver report</title><style>{STYLE}</style>"
             f"{''.join(parts)}\n")
@@ -195,3 +197,24 @@ def feel_html(r: dict, out: Path) -> str:
         + _figure(f"optimize_steering_feel/optimum_{o['parameter']}.png", f"The feel target: {o['parameter']} for "
                   "a 20 Nm/g torque gradient under the lane-change cost limit.", 640))
     return "".join(parts)
+
+
+def coupling_html(r: dict) -> str:
+    """The coupling error indicator beside each figure run: its largest interface defect per
+    macro step (of the signal's peak) and the energy residual of each power bond."""
+    esc = html.escape
+    rows = []
+    for name, found in (r.get("coupling") or {}).items():
+        if not found or not found.get("interface_defect"):
+            continue
+        worst, defect = max(found["interface_defect"].items(), key=lambda item: item[1]["of_peak"])
+        bonds = ", ".join(f"{esc(b)} {v:.1e}" for b, v in found.get("energy_residual", {}).items())
+        rows.append(f"<tr><td>{esc(name)}</td><td>{esc(worst)}</td><td>{defect['of_peak']:.1e}</td><td>{bonds}</td></tr>")
+    head = f"<h2 id='coupling'>{dict(SECTIONS)['coupling']}</h2>"
+    if not rows:
+        return head + "<p>No figure run recorded the coupling indicator.</p>"
+    return (head + "<p>The cheap indicator of every run (docs/numerics.md): the "
+            "largest interface defect of linear extrapolation per macro step, of the signal's peak, and the energy "
+            "residual on each power bond, of the energy through it. <code>cosim run --error-estimate</code> gives "
+            "the error itself.</p><table><tr><th>run</th><th>connection</th><th>defect</th><th>energy residual</th></tr>"
+            + "".join(rows) + "</table>")
