@@ -94,6 +94,8 @@ def main(argv=None) -> int:
         c = sub.add_parser(name, help=help_)
         c.add_argument("file")
         c.add_argument("--out", type=_folder, required=True, help="output directory")
+        c.add_argument("--vehicle", default=None, help="TOML mapping of your own vehicle FMU, in every run "
+                       "(wins over the file's vehicle)")
         _batch_options(c)
     rp = sub.add_parser("report", help="reproduce chapters 5-7 beside the thesis (HTML + Markdown)")
     rp.add_argument("--out", type=_folder, default="report", help="output directory (default report/)")
@@ -191,6 +193,8 @@ def _dispatch(args) -> int:
         import time
         module = importlib.import_module(f".studies.{args.command}", __package__)   # load, run, write
         spec = module.load(args.file)
+        if args.vehicle is not None:                   # --vehicle wins over the file's vehicle
+            spec.vehicle = args.vehicle
         t0 = time.perf_counter()
         with _batch(args) as batch, OutputFolder(args.out, "--out", owned=module.OUTPUT_FILES) as folder:
             results = module.run(spec, batch)          # checks every run before the first starts
@@ -225,7 +229,9 @@ def _dispatch(args) -> int:
     from .studies.runs import reference_costs
     costs = reference_costs(sc, fmu_dir, vehicle=args.vehicle, sets=args.set)
     summary = run.run(sc, out, fmu_dir=fmu_dir, vehicle_file=args.vehicle, plots=not args.no_plots,
-                      extra_metrics=costs)
+                      extra_metrics=costs, progress=True)
+    for line in summary.record.get("vehicle", {}).get("warnings", ()):
+        print(f"cosim: warning: {line}", file=sys.stderr)
     print(dumps({"scenario": summary.record["scenario"], "status": summary.status.value,
                  "out": str(out), **summary.metrics}, indent=1))
     return _outcome(summary, out)
@@ -236,7 +242,7 @@ def _identify(args) -> int:
     parameters) write them into the file's [identified] table, which `cosim run --vehicle` uses."""
     import datetime
     from .nms.vehicles import identify
-    found = identify.identify_file(args.vehicle, args.speed)
+    found = identify.identify_file(args.vehicle, args.speed, progress=True)
     swap, speed = found.swap, args.speed
     print(identify.report(swap, found.slave, found.result))
     poor = found.poor_fit()

@@ -85,3 +85,17 @@ def _check(entry: dict, fieldname: str, where: str, fields: dict) -> dict:
 def literal(value) -> str:
     """A value as the right-hand side of a --set override."""
     return json.dumps(value) if isinstance(value, str) else repr(value)
+
+
+def vehicle_file(value: str | None, study: str, flag: str | None = None) -> str | None:
+    """The --vehicle mapping of a study: --vehicle on the command line (as given), else the
+    file's `vehicle` (relative to the study file); None: our VehicleBicycle."""
+    if flag is not None:
+        return flag
+    if value is None:
+        return None
+    path = Path(study).parent / value
+    if not path.is_file():
+        raise UserError(study, "vehicle", f"no mapping file {value!r} (looked for {path.resolve()})",
+                        "give the path of your --vehicle TOML, relative to this file, or leave vehicle out")
+    return str(path)

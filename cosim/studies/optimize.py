@@ -7,7 +7,8 @@ scipy's bounded scalar minimiser refines around the best grid point. All four mo
 on one evaluation cache: a point any mood asked for is never run twice. A run that is
 uncontrollable costs PENALTY.
 
-    [optimize]       name, description, thesis, base_set = [...], moods = ["P", "MW", "PW", "TOT"]
+    [optimize]       name, description, thesis, base_set = [...], moods = ["P", "MW", "PW", "TOT"],
+                     vehicle (optional: a --vehicle mapping, relative to this file: your car in every run)
     [[environment]]  name, label, scenario
     [[parameter]]    name, label, target, bounds = [lo, hi]
 
@@ -36,8 +37,8 @@ from ..nms.results.metrics import COSTS, normalised
 from ..nms.results.plots import pyplot
 from ..runner.outputs import dumps
 from ..runner.summary import Status
-from .files import OptionalKey, blame, literal, read_study, study_path
-from .runs import Batch, RunSpec
+from .files import OptionalKey, blame, literal, read_study, study_path, vehicle_file
+from .runs import Batch, RunSpec, vehicle_record
 
 PENALTY = 1e6
 GRID = 9
@@ -45,7 +46,7 @@ FLAT = 1e-3          # relative spread below which a cost is indifferent
 MOODS = COSTS                  # an optimisation minimises one cost: its mood
 OUTPUT_FILES = ("optima.csv", "optima.json", "optimum_*.png")
 FIELDS = {"optimize": {"name": str, "description": str, "thesis": str, "base_set": list, "moods": list,
-                       "feel_target": OptionalKey(dict, None)},
+                       "feel_target": OptionalKey(dict, None), "vehicle": OptionalKey(str, None)},
           "environment": {"name": str, "label": str, "scenario": str},
           "parameter": {"name": str, "label": str, "target": str, "bounds": list}}
 FEEL_TARGET = {"environment": str, "metric": str, "value": float, "cost_environment": str, "cost": str,
@@ -63,6 +64,7 @@ class Optimisation:
     parameters: list
     file: str = "optimisation"       # the file it was read from, for errors
     feel_target: dict | None = None  # FEEL_TARGET's keys: the "feel" mood
+    vehicle: str | None = None       # a --vehicle mapping: your vehicle FMU in every run
 
 
 def load(path: str) -> Optimisation:
@@ -81,8 +83,9 @@ def load(path: str) -> Optimisation:
         if len(b) != 2 or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in b) \
                 or not b[0] < b[1] or not all(map(math.isfinite, b)):
             raise UserError(where, f"parameter[{i}].bounds", f"{b!r} is not [lo, hi] with lo < hi", "e.g. [0.0, 1.0]")
+    file = study_path(path, "optimize")
     return Optimisation(head["name"], head["description"], head["thesis"], head["base_set"], head["moods"],
-                        tables["environment"], tables["parameter"], study_path(path, "optimize"), target)
+                        tables["environment"], tables["parameter"], file, target, vehicle_file(head["vehicle"], file))
 
 
 def _feel_target(target, environments, where):
@@ -115,15 +118,15 @@ def check(opt: Optimisation, batch: Batch):
     """Every run the optimisation can ask for, checked before the first starts: each
     environment, the base overrides, each parameter's target and both ends of its bounds (the
     range checks are intervals, so the ends stand for every point between)."""
-    env0, base = opt.environments[0]["scenario"], tuple(opt.base_set)
-    blame(opt.file, "optimize.base_set", lambda: batch.check(RunSpec(env0, base)))
+    env0, base, car = opt.environments[0]["scenario"], tuple(opt.base_set), opt.vehicle
+    blame(opt.file, "optimize.base_set", lambda: batch.check(RunSpec(env0, base, vehicle=car)))
     for i, env in enumerate(opt.environments):
-        blame(opt.file, f"environment[{i}].scenario", lambda: batch.check(RunSpec(env["scenario"], base)))
+        blame(opt.file, f"environment[{i}].scenario", lambda: batch.check(RunSpec(env["scenario"], base, vehicle=car)))
     for i, p in enumerate(opt.parameters):
-        batch.check_target(p["target"], opt.file, f"parameter[{i}].target")
+        batch.check_target(p["target"], opt.file, f"parameter[{i}].target", car)
         for x in p["bounds"]:
             blame(opt.file, f"parameter[{i}].bounds",
-                  lambda: batch.check(RunSpec(env0, base + (f"{p['target']}={literal(float(x))}",))))
+                  lambda: batch.check(RunSpec(env0, base + (f"{p['target']}={literal(float(x))}",), vehicle=car)))
 
 
 class Costs:
@@ -132,12 +135,13 @@ class Costs:
 
     def __init__(self, batch: Batch, opt: Optimisation, env: dict, par: dict, reference: bool = True):
         self.batch, self.opt, self.env, self.par = batch, opt, env, par
-        self.ref = batch.submit(RunSpec(env["scenario"])).result() if reference else None
+        self.ref = batch.submit(RunSpec(env["scenario"], vehicle=opt.vehicle)).result() if reference else None
         self.points: dict[float, dict] = {}
         self._lock = threading.Lock()
 
     def spec(self, x: float) -> RunSpec:
-        return RunSpec(self.env["scenario"], tuple(self.opt.base_set) + (f"{self.par['target']}={literal(x)}",))
+        return RunSpec(self.env["scenario"], tuple(self.opt.base_set) + (f"{self.par['target']}={literal(x)}",),
+                       vehicle=self.opt.vehicle)
 
     def prefetch(self, xs):
         for x in xs:
@@ -235,8 +239,8 @@ def write(opt: Optimisation, optima: list[dict], out: Path):
         w = csv.DictWriter(f, fieldnames=["environment", "mood", "parameter", "optimum", "cost"], extrasaction="ignore")
         w.writeheader()
         w.writerows(optima)
-    (out / "optima.json").write_text(dumps({"optimisation": opt.name, "thesis": opt.thesis, "optima": optima},
-                                           indent=1))
+    (out / "optima.json").write_text(dumps({"optimisation": opt.name, "thesis": opt.thesis, "optima": optima,
+                                            **vehicle_record(opt.vehicle)}, indent=1))
     if opt.feel_target:
         plot_feel_target(opt, optima, out)
     else:

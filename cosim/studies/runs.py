@@ -39,6 +39,7 @@ from ..nms import scenarios
 from ..nms.results import metrics
 from ..nms.system import build, run, wiring
 from ..nms.vehicles.mapping import load_vehicle_swap
+from ..nms.vehicles.swapped import swapped_vehicle
 from ..runner.outputs import dumps, usable_folder
 from ..runner.summary import RunSummary, Status
 
@@ -212,6 +213,14 @@ def reference_costs(sc: scenarios.Scenario, fmu_dir: Path, vehicle: str | None =
                                             cache_dir, vehicle=vehicle, sets=vehicle_sets)
 
 
+def vehicle_record(vehicle: str | None) -> dict:
+    """{"vehicle": mapping file, FMU, its sha256} of a study's swapped vehicle; {} for ours."""
+    if vehicle is None:
+        return {}
+    swap = load_vehicle_swap(vehicle)
+    return {"vehicle": {"file": str(swap.path), "fmu": str(swap.instance.fmu), "sha256": file_digest(swap.instance.fmu)}}
+
+
 class RunCache:
     """One JSON file per run result, named by its key, with the sha256 of the result it holds:
     an entry that is not exactly what put() wrote (truncated, edited, another file's bytes, the
@@ -333,17 +342,23 @@ class Batch:
 
     def check(self, spec: RunSpec):
         """Everything about a run that can be checked without running it: the scenario, its
-        overrides and size, every parameter name against the FMUs."""
-        build.prepare(spec.load(), Path(self.fmu_dir), spec.vehicle)
+        overrides and size, every parameter name against the FMUs; a swapped vehicle identified
+        here (into the cache's identified/, a progress line on a terminal), once per car."""
+        sc = spec.load()
+        vehicle = swapped_vehicle(sc, spec.vehicle, self.cache.identified, self._progress) if spec.vehicle else None
+        build.prepare(sc, Path(self.fmu_dir), vehicle=vehicle)
 
-    def check_target(self, target: str, where: str, field: str):
-        """A study's INSTANCE.PARAM names a parameter of one of our FMUs."""
+    def check_target(self, target: str, where: str, field: str, vehicle: str | None = None):
+        """A study's INSTANCE.PARAM names a parameter of one of our FMUs (vehicle.*: of the
+        swapped vehicle's FMU, with a --vehicle mapping)."""
         inst, _, name = target.partition(".")
         if inst not in wiring.INSTANCES or not name:
             raise UserError(where, field, f"'{target}' is not INSTANCE.PARAMETER",
                             f"e.g. driver.u_cc (instances: {', '.join(wiring.INSTANCES)})")
+        fmu = load_vehicle_swap(vehicle).instance.fmu if vehicle and inst == "vehicle" else \
+            wiring.fmu_path(self.fmu_dir, inst)
         try:
-            ModelDescription.read(wiring.fmu_path(self.fmu_dir, inst), field=f"{inst}.fmu").variable(name, ("parameter",), where, field)
+            ModelDescription.read(fmu, field=f"{inst}.fmu").variable(name, ("parameter",), where, field)
         except UserError as err:
             raise UserError(where, field, f"{target}: {err.problem}", err.fix) from None
 

@@ -5,7 +5,8 @@ them) and parameters with values; every (plant, parameter, value, environment) i
 Costs are normalised by each environment's reference run (Table 1 values, interpretation D9) and
 coloured against the plant scenario's own reference row, as the thesis does.
 
-    [sweep]        name, description, thesis
+    [sweep]        name, description, thesis, vehicle (optional: a --vehicle mapping file,
+                   relative to the sweep file: every run drives your vehicle FMU)
     [[environment]] name, label, scenario, metrics (optional: run metrics to tabulate instead
                     of the costs, e.g. the ISO weave's "torque_gradient_at_0g_Nm_per_g")
     [[plant]]      name, label, set = ["INSTANCE.PARAM=VALUE", ...]
@@ -22,11 +23,11 @@ from ..master import UserError
 from ..nms.results.metrics import COSTS, normalised
 from ..runner.outputs import dumps
 from ..runner.summary import Status
-from .files import OptionalKey, blame, literal, read_study, study_path
-from .runs import Batch, RunSpec
+from .files import OptionalKey, blame, literal, read_study, study_path, vehicle_file
+from .runs import Batch, RunSpec, vehicle_record
 
 OUTPUT_FILES = ("results.csv", "results.json", "table.md", "table.html")
-FIELDS = {"sweep": {"name": str, "description": str, "thesis": str},
+FIELDS = {"sweep": {"name": str, "description": str, "thesis": str, "vehicle": OptionalKey(str, None)},
           "environment": {"name": str, "label": str, "scenario": str, "metrics": OptionalKey(list, [])},
           "plant": {"name": str, "label": str, "set": list},
           "parameter": {"name": str, "label": str, "target": str, "values": list, "reference": float}}
@@ -41,6 +42,7 @@ class Sweep:
     plants: list
     parameters: list
     file: str = "sweep"              # the file it was read from, for errors
+    vehicle: str | None = None       # a --vehicle mapping: your vehicle FMU in every run
 
 
 def load(path: str) -> Sweep:
@@ -54,8 +56,9 @@ def load(path: str) -> Sweep:
                             f"{type(par['reference']).__name__} reference", "give every value of one kind")
         if par["reference"] not in par["values"]:
             raise UserError(str(path), f"parameter[{i}].reference", "is not one of the values", "add it to values")
+    file = study_path(path, "sweep")
     return Sweep(head["name"], head["description"], head["thesis"], lists["environment"], lists["plant"],
-                 lists["parameter"], study_path(path, "sweep"))
+                 lists["parameter"], file, vehicle_file(head["vehicle"], file))
 
 
 def specs(sweep: Sweep):
@@ -65,22 +68,24 @@ def specs(sweep: Sweep):
             for value in par["values"]:
                 for env in sweep.environments:
                     sets = tuple(plant["set"]) + (f"{par['target']}={literal(value)}",)
-                    yield (plant["name"], par["name"], value, env["name"]), RunSpec(env["scenario"], sets)
+                    yield (plant["name"], par["name"], value, env["name"]), RunSpec(env["scenario"], sets,
+                                                                                     vehicle=sweep.vehicle)
 
 
 def check(sweep: Sweep, batch: Batch):
     """Every run of the sweep checked before the first starts, a problem named by the sweep
     file's field: each environment, each plant's overrides, each parameter's target (against
     the FMUs) and its values (types against the FMU, ranges, finiteness)."""
-    env0 = sweep.environments[0]["scenario"]
+    env0, car = sweep.environments[0]["scenario"], sweep.vehicle
     for i, e in enumerate(sweep.environments):
-        blame(sweep.file, f"environment[{i}].scenario", lambda: batch.check(RunSpec(e["scenario"])))
+        blame(sweep.file, f"environment[{i}].scenario", lambda: batch.check(RunSpec(e["scenario"], vehicle=car)))
     for i, p in enumerate(sweep.plants):
-        blame(sweep.file, f"plant[{i}].set", lambda: batch.check(RunSpec(env0, tuple(p["set"]))))
+        blame(sweep.file, f"plant[{i}].set", lambda: batch.check(RunSpec(env0, tuple(p["set"]), vehicle=car)))
     for i, p in enumerate(sweep.parameters):
-        batch.check_target(p["target"], sweep.file, f"parameter[{i}].target")
+        batch.check_target(p["target"], sweep.file, f"parameter[{i}].target", car)
         field = f"parameter[{i}].values"
-        blame(sweep.file, field, lambda: batch.check(RunSpec(env0, (f"{p['target']}={literal(p['reference'])}",))))
+        blame(sweep.file, field, lambda: batch.check(RunSpec(env0, (f"{p['target']}={literal(p['reference'])}",),
+                                                             vehicle=car)))
         for v in p["values"]:                        # all of one kind (load): the ranges remain
             blame(sweep.file, field, lambda: RunSpec(env0, (f"{p['target']}={literal(v)}",)).load())
 
@@ -90,7 +95,7 @@ def run(sweep: Sweep, batch: Batch) -> list[dict]:
     check(sweep, batch)
     cells = list(specs(sweep))
     metrics_of = {env["name"]: env.get("metrics") for env in sweep.environments}
-    references = {env["name"]: RunSpec(env["scenario"]) for env in sweep.environments if not env.get("metrics")}
+    references = {env["name"]: RunSpec(env["scenario"], vehicle=sweep.vehicle) for env in sweep.environments if not env.get("metrics")}
     futures = [batch.submit(spec) for _, spec in cells]
     ref_results = {name: batch.submit(spec).result() for name, spec in references.items()}
     rows = []
@@ -121,7 +126,8 @@ def write(sweep: Sweep, rows: list[dict], out: Path):
         w.writeheader()
         for r in rows:
             w.writerow({k: r.get(k, "") for k in keys})
-    (out / "results.json").write_text(dumps({"sweep": sweep.name, "thesis": sweep.thesis, "rows": rows}, indent=1))
+    (out / "results.json").write_text(dumps({"sweep": sweep.name, "thesis": sweep.thesis, "rows": rows,
+                                             **vehicle_record(sweep.vehicle)}, indent=1))
     table = layout(sweep, rows)
     (out / "table.md").write_text(render_markdown(sweep, table))
     (out / "table.html").write_text(render_html(sweep, table))
@@ -166,7 +172,7 @@ def _cell(r, ref, cost):
 def render_markdown(sweep: Sweep, table) -> str:
     envs = sweep.environments
     head = "| scenario | variable | value | " + " | ".join(f"{e['label']} {c}" for e in envs for c in columns(e)) + " |"
-    lines = [f"# {sweep.name}: {sweep.description} ({sweep.thesis})", "",
+    lines = [f"# {sweep.name}: {sweep.description} ({sweep.thesis})", "", *_vehicle_line(sweep),
              "Cost cells: normalised by the environment's reference run; **bold** = 10 % or more better, "
              "_italic_ = 10 % or more worse than the scenario's reference row.", "", head,
              "|" + "---|" * (3 + sum(len(columns(e)) for e in envs))]
@@ -178,6 +184,12 @@ def render_markdown(sweep: Sweep, table) -> str:
                 vals.append(f"**{text}**" if colour == "better" else f"_{text}_" if colour == "worse" else text)
         lines.append(f"| {plant} | {par} | {value}{' = ref' if is_ref else ''} | " + " | ".join(vals) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _vehicle_line(sweep: Sweep) -> list[str]:
+    """The Markdown line naming a swapped vehicle (its mapping and the FMU's sha256), if any."""
+    record = vehicle_record(sweep.vehicle).get("vehicle")
+    return [f"Vehicle: `{record['fmu']}` through `{record['file']}` (sha256 {record['sha256']}).", ""] if record else []
 
 
 def render_html(sweep: Sweep, table) -> str:
@@ -196,4 +208,5 @@ def render_html(sweep: Sweep, table) -> str:
     return (f"<!doctype html><meta charset=utf-8><title>{html.escape(sweep.name)}</title><style>{style}</style>"
             f"<h1>{html.escape(sweep.name)}</h1><p>{html.escape(sweep.description)} ({html.escape(sweep.thesis)})."
             " Green: 10 % or more better, red: 10 % or more worse than the scenario's reference row.</p>"
+            + "".join(f"<p>{html.escape(line)}</p>" for line in _vehicle_line(sweep) if line) +
             f"<table>{''.join(rows)}</table>\n")

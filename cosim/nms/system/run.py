@@ -3,6 +3,7 @@ folder results.csv, summary.json (status, metrics, the parameter values used, th
 the numerics and the FMU build) and, optionally, plots."""
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 from ...master import StopRun, TimeSeries
@@ -13,7 +14,7 @@ from ...runner.summary import RunSummary, Status
 from ..results import metrics
 from ..results.plots import PLOT_FILES    # the names only: matplotlib loads on the first plot
 from ..scenarios import Scenario, check_size, estimate
-from ..vehicles.swapped import swapped_vehicle
+from ..vehicles.swapped import speed_in_run, swapped_vehicle
 from .build import DEFAULT_FMU_DIR, prepare
 from .calibrate import PREALLOCATED_ROWS, calibrate
 
@@ -24,7 +25,7 @@ RUN_FILES = ("results.csv", "summary.json", *PLOT_FILES)
 
 
 def run(sc: Scenario, out: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, vehicle_file=None,
-        plots=True, extra_metrics=None, identify_cache: Path | None = None) -> RunSummary:
+        plots=True, extra_metrics=None, identify_cache: Path | None = None, progress: bool = False) -> RunSummary:
     """Run a scenario; with `out`, write results.csv, summary.json and the plots there.
 
     Everything is checked before the output folder is touched. The files are written into the
@@ -33,12 +34,13 @@ def run(sc: Scenario, out: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, 
     interrupted); a run that fails before its first sample leaves the folder as it was
     (cosim/runner/flow.py). extra_metrics(summary) -> dict: metrics added to a run that is ok
     (the normalised costs). identify_cache: the folder of a swapped vehicle's identification
-    cache (default: identified/ in the default run cache).
+    cache (default: identified/ in the default run cache); progress: a progress line on a
+    terminal while it identifies.
     """
     check_size(sc)
     series = TimeSeries(rows=min(estimate(sc)["rows"], PREALLOCATED_ROWS))
     try:
-        vehicle = swapped_vehicle(sc, vehicle_file, identify_cache) if vehicle_file else None
+        vehicle = swapped_vehicle(sc, vehicle_file, identify_cache, progress) if vehicle_file else None
     except StopRun as err:                  # the swapped FMU broke while it was identified
         return RunSummary.begin({"scenario": sc.name, "status": err.status, "message": err.message, "t_end": 0.0,
                                  "metrics": {}})
@@ -57,8 +59,13 @@ def run(sc: Scenario, out: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, 
     if calibration:
         head["calibration"] = calibration
     folder = OutputFolder(out, "--out", owned=RUN_FILES) if out is not None else None
-    analysis = ScenarioAnalysis(sc, series, road, cones, plots and folder is not None, extra_metrics)
+    analysis = ScenarioAnalysis(sc, series, road, cones, plots and folder is not None, extra_metrics,
+                                vehicle.provenance if vehicle is not None else None)
     return flow.execute(execution, sc.experiment.duration, RunSummary.begin(head), folder, analysis)
+
+
+class VehicleWarning(UserWarning):
+    """What a swapped vehicle's run says of itself: another speed than the scenario's."""
 
 
 class ScenarioAnalysis:
@@ -66,9 +73,11 @@ class ScenarioAnalysis:
     one sample: the metrics on the recorded series (the normalised costs of extra_metrics and
     the ISO analysis of a run that is ok), then the plots."""
 
-    def __init__(self, sc: Scenario, series: TimeSeries, road, cones, plots: bool, extra_metrics=None):
+    def __init__(self, sc: Scenario, series: TimeSeries, road, cones, plots: bool, extra_metrics=None,
+                 vehicle: dict | None = None):
         self.sc, self.series, self.road, self.cones = sc, series, road, cones
         self.plots, self.extra_metrics = plots, extra_metrics
+        self.vehicle = vehicle          # a swapped vehicle's provenance (its speed, its warnings)
         self.data = None
 
     def metrics(self, summary: RunSummary, result):
@@ -77,6 +86,11 @@ class ScenarioAnalysis:
         if not len(data["time"]):
             return
         ok = summary.status is Status.OK
+        if self.vehicle is not None:
+            slowed = speed_in_run(data, self.vehicle["speed"])
+            self.vehicle["warnings"] += [slowed] if slowed else []
+            for line in self.vehicle["warnings"]:   # into summary.json's warnings too (the run flow's)
+                warnings.warn(line, VehicleWarning, stacklevel=1)
         summary.metrics = metrics.compute(data, self.road, result.status, sc.costs.cocontraction_time_factor,
                                           sc.experiment.amplitude_window, cones=self.cones,
                                           driver_values=summary.record["parameters"]["driver"])

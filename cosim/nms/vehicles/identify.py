@@ -43,6 +43,7 @@ from nms_models.vehicle import STANDARD_GRAVITY, BicycleVehicle
 from ... import interrupt, resources
 from ...master import FixedStepAlgorithm, Manipulator, StopRun, SystemStructure, TimeSeries, UserError
 from ...master.model_description import ModelDescription, file_digest
+from ...master.observers import Observer
 from ...runner.outputs import dumps, write_json, write_text
 from ...runner.stopping import interruptible
 from ...runner.summary import Status
@@ -95,9 +96,10 @@ def _digest(result: dict) -> str:
     return hashlib.sha256(dumps(result, sort_keys=True).encode()).hexdigest()
 
 
-def equivalent_bicycle(swap: VehicleSwap, fmu_sha256: str, use_cache: bool = True, cache: Path | None = None) -> dict:
+def equivalent_bicycle(swap: VehicleSwap, fmu_sha256: str, use_cache: bool = True, cache: Path | None = None,
+                       progress: bool = False) -> dict:
     """The identification of a swapped vehicle, from the cache or computed (and cached), in
-    the folder `cache` (default: cache_dir())."""
+    the folder `cache` (default: cache_dir()); progress: a progress line while it computes."""
     path = _cache_entry(swap.key(fmu_sha256), cache)
     if use_cache and path.is_file():
         try:
@@ -107,21 +109,47 @@ def equivalent_bicycle(swap: VehicleSwap, fmu_sha256: str, use_cache: bool = Tru
                 return {**hit, "source": f"identified (cache {path.name})"}
         except (OSError, ValueError):
             pass                                 # a broken entry is computed anew
-    result = identify(swap)
+    with progress_line(swap, progress) as bar:
+        result = identify(swap, bar)
     result["key"] = swap.key(fmu_sha256)
     _store(path, result)
     return {**result, "source": "identified"}
 
 
+PROBE_SECONDS = 5.0                     # the probe's simulated time (manoeuvres(): the rest)
+
+
+def progress_line(swap: VehicleSwap, show: bool = True):
+    """A tqdm line over the identification's simulated seconds and its fit, on a terminal only
+    (disable=None: off when stderr is not a TTY); a context manager that closes it."""
+    from tqdm import tqdm
+    return tqdm(total=PROBE_SECONDS + manoeuvres(1.0)[0] + 1, desc=f"identifying {swap.instance.fmu.name}",
+                unit="s", bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
+                mininterval=0.5, disable=None if show else True, leave=False)
+
+
+class _Ticks(Observer):
+    """Moves a progress line on by the simulated seconds of a run that starts at `offset` on it."""
+
+    def __init__(self, bar, offset: float):
+        self.bar, self.offset = bar, offset
+
+    def observe(self, t, values):
+        ahead = math.floor(self.offset + t) - self.bar.n
+        if ahead >= 1:
+            self.bar.update(ahead)
+
+
 # -- the open-loop runs --------------------------------------------------------------------
 
-def _drive(swap: VehicleSwap, duration: float, delta, force) -> dict:
+def _drive(swap: VehicleSwap, duration: float, delta, force, bar=None, offset: float = 0.0) -> dict:
     """The vehicle FMU alone for duration, delta_front(t) and F_dist_front(t) imposed; every
-    canonical output at every step."""
+    canonical output at every step (bar: a progress line, at `offset` s when this run starts)."""
     series = TimeSeries(rows=int(duration / STEP) + 2)
     system = SystemStructure({"vehicle": swap.instance}, ())
     manipulators = [Manipulator("vehicle", "delta_front", delta), Manipulator("vehicle", "F_dist_front", force)]
-    execution = interruptible(system, FixedStepAlgorithm(STEP), STEP, manipulators, [series])
+    observers = [series] + ([_Ticks(bar, offset)] if bar is not None else [])
+    execution = interruptible(system, FixedStepAlgorithm(STEP), STEP, manipulators, observers)
     result = execution.run(until=duration)
     if result.status == Status.INTERRUPTED:
         raise interrupt.Interrupted(interrupt.STATE.pending or 2)
@@ -159,9 +187,9 @@ def manoeuvres(amplitude: float):
 
 # -- the probe -----------------------------------------------------------------------------
 
-def probe(swap: VehicleSwap) -> dict:
+def probe(swap: VehicleSwap, bar=None) -> dict:
     """The probe run and its checks; UserError naming the port that fails one."""
-    d = _drive(swap, 5.0, _ramp(1.0, PROBE_STEER), lambda t: 0.0)
+    d = _drive(swap, PROBE_SECONDS, _ramp(1.0, PROBE_STEER), lambda t: 0.0, bar)
     t, where = d["t"], swap.where
     straight = t <= 1.0 + 1e-9
     vx = float((d["X"][straight][-1] - d["X"][0]) / t[straight][-1])
@@ -251,13 +279,14 @@ def fit(t, u, y, vx: float, known: dict) -> tuple[dict, str]:
     return best[1], best[2]
 
 
-def identify(swap: VehicleSwap) -> dict:
-    """Probe, manoeuvres and fit: the equivalent bicycle, its fit quality and the checks."""
-    checks = probe(swap)
+def identify(swap: VehicleSwap, bar=None) -> dict:
+    """Probe, manoeuvres and fit: the equivalent bicycle, its fit quality and the checks
+    (bar: a progress line, progress_line())."""
+    checks = probe(swap, bar)
     vx, gain = checks["speed_m_s"], checks["yaw_rate_gain"]
     amplitude = TARGET_AY / (vx * gain)                    # steady ay = vx r = vx gain delta
     duration, delta, force = manoeuvres(amplitude)
-    d = _drive(swap, duration, delta, force)
+    d = _drive(swap, duration, delta, force, bar, PROBE_SECONDS)
     t = d["t"]
     u = np.column_stack([[delta(x) for x in t], [force(x) for x in t]])
     y = np.column_stack([d["yaw_rate"], d["ay"]])
@@ -266,6 +295,8 @@ def identify(swap: VehicleSwap) -> dict:
         raise UserError(swap.where, "vehicle.ports.F_dist_front", "a side force to the left (positive, ISO 8855) did "
                         "not push the car to the left", "check that F_dist_front maps to the lateral force input at "
                         "the front axle, with its sign (factor -1 for SAE axes)")
+    if bar is not None:
+        bar.set_description_str(f"fitting the bicycle to {swap.instance.fmu.name}")
     params, hold = fit(t, u, y, vx, swap.known)
     fitted = simulate(params, vx, u, float(t[1] - t[0]), hold)
     sweep = (t >= SWEEP[0]) & (t <= SWEEP[1])
@@ -304,7 +335,8 @@ class Identification:
         return [k for k, v in self.result["vaf"].items() if v < MIN_VAF]
 
 
-def identify_file(vehicle_file: str, speed: float | None = None, cache: Path | None = None) -> Identification:
+def identify_file(vehicle_file: str, speed: float | None = None, cache: Path | None = None,
+                  progress: bool = False) -> Identification:
     """Check and identify the vehicle of a --vehicle file, at `speed` (its speed parameter set)
     or the file's own; the result is cached (in `cache`, default cache_dir()) for the runs."""
     swap = load_vehicle_swap(vehicle_file)
@@ -316,16 +348,17 @@ def identify_file(vehicle_file: str, speed: float | None = None, cache: Path | N
         if not (math.isfinite(speed) and speed > 0):
             raise UserError("--speed", str(speed), "must be a positive speed in m/s", "give e.g. --speed 22.22")
         slave.variable(swap.speed_parameter, ("parameter",), swap.where, "vehicle.speed_parameter")
-        swap.instance.start_values[swap.speed_parameter] = float(speed)
+        swap.instance.start_values[swap.speed_parameter] = float(speed) * swap.speed_factor
     check_mapping(swap, slave)
     for key, value in swap.instance.start_values.items():
         slave.check_value(key, value, swap.where, f"vehicle.parameters.{key}")
     sha = file_digest(swap.instance.fmu)
-    result = identify(swap)
+    with progress_line(swap, progress) as bar:
+        result = identify(swap, bar)
     result["key"] = swap.key(sha)
     if speed is not None and abs(result["speed"] - speed) > 0.01 * speed:
         raise UserError(swap.where, "vehicle.speed_parameter", f"the FMU drove at {result['speed']:.4g} m/s with "
-                        f"{swap.speed_parameter} = {speed:g}", "name the parameter that sets the forward speed in m/s")
+                        f"{swap.speed_parameter} = {speed * swap.speed_factor:g}", "name the parameter that sets the forward speed, with its factor (yours = factor x m/s: 3.6 for km/h)")
     _store(_cache_entry(result["key"], cache), result)
     return Identification(swap, slave, sha, result)
 

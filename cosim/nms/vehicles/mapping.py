@@ -3,8 +3,10 @@
     [vehicle]             fmu = "path/to/vehicle.fmu" (relative to this file)
                           axes = "ISO8855" (default) or "SAE": the FMU's sign convention; with
                           "SAE" every lateral and yaw port is mapped with a negative factor
-                          speed_parameter = "name": the FMU parameter that sets its forward
-                          speed in m/s (optional; lets `cosim identify --speed` set it)
+                          speed_parameter = "name" or { name, factor }: the FMU parameter that
+                          sets its forward speed (yours = factor x m/s: 3.6 for km/h); every
+                          scenario's speed reaches the car through it (swapped.py), and
+                          `cosim identify --speed` sets it
     [vehicle.ports]       canonical port = "fmu variable" or { name, factor, offset }
                           (SSP LinearTransformation: target = factor * source + offset);
                           a port left out is the FMU variable of the canonical name
@@ -18,8 +20,10 @@
 """
 from __future__ import annotations
 
+import difflib
 import hashlib
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -43,6 +47,7 @@ class VehicleSwap:
     instance: Instance
     axes: str = "ISO8855"
     speed_parameter: str | None = None
+    speed_factor: float = 1.0                         # the speed parameter = speed_factor x m/s
     known: dict = field(default_factory=dict)         # m, Iz, ... fixed in the identification
     beliefs: dict = field(default_factory=dict)       # [driver] im_* values
     identified: dict | None = None                    # [identified], as cosim identify wrote it
@@ -86,10 +91,7 @@ def load_vehicle_swap(path_str: str) -> VehicleSwap:
     if axes not in AXES:
         raise UserError(where, "vehicle.axes", f"{axes!r} is not a known axis convention",
                         'give "ISO8855" (x forward, y left, z up) or "SAE" (y right, z down)')
-    speed_parameter = v.get("speed_parameter")
-    if speed_parameter is not None and not isinstance(speed_parameter, str):
-        raise UserError(where, "vehicle.speed_parameter", f"{speed_parameter!r} is not a name",
-                        'give the FMU parameter that sets the speed in m/s, e.g. "speed"')
+    speed_parameter, speed_factor = _speed_parameter(v.get("speed_parameter"), where)
     ports = _ports(v.get("ports", {}), where)
     params = v.get("parameters", {})
     if not isinstance(params, dict):
@@ -104,8 +106,43 @@ def load_vehicle_swap(path_str: str) -> VehicleSwap:
                                        and isinstance(identified.get("driver"), dict)):
         raise UserError(where, "identified", "is not a table written by cosim identify",
                         f"delete [identified] and run 'cosim identify --vehicle {where}'")
-    instance = Instance("vehicle", (path.parent / v["fmu"]).resolve(), dict(params), ports, where)
-    return VehicleSwap(path, instance, axes, speed_parameter, known, beliefs, identified)
+    instance = Instance("vehicle", _fmu_file(path, v["fmu"]), dict(params), ports, where)
+    return VehicleSwap(path, instance, axes, speed_parameter, speed_factor, known, beliefs, identified)
+
+
+def _fmu_file(path: Path, name: str) -> Path:
+    """[vehicle] fmu, relative to the mapping file; a missing one named with the folder looked
+    in and the FMUs there (the user's FMU: `cosim build` builds only ours)."""
+    fmu = (path.parent / name).resolve()
+    if fmu.exists():
+        return fmu                               # a folder or a FIFO: ModelDescription.read names it
+    folder = fmu.parent
+    present = sorted(p.name for p in folder.glob("*.fmu")) if folder.is_dir() else []
+    close = difflib.get_close_matches(fmu.name, present, n=1)
+    there = f"did you mean {close[0]!r}? ({len(present)} FMU(s) there)" if close else \
+        (f"the FMUs there: {', '.join(present[:5])}" if present else "no .fmu file there")
+    looked = f"looked in {folder}" if folder.is_dir() else f"the folder {folder} does not exist"
+    raise UserError(str(path), "vehicle.fmu", f"no FMU {fmu.name!r}: {looked}; {there}",
+                    f"give the path of your vehicle FMU, relative to {path.name} or absolute")
+
+
+def _speed_parameter(spec, where: str) -> tuple[str | None, float]:
+    """[vehicle] speed_parameter: (FMU parameter, factor) from "name" or { name, factor }."""
+    fix = 'give the FMU parameter that sets the forward speed: "speed", or { name = "speed_kmh", factor = 3.6 }'
+    if spec is None or isinstance(spec, str):
+        return spec, 1.0
+    if not isinstance(spec, dict):
+        raise UserError(where, "vehicle.speed_parameter", f"{spec!r} is not a name", fix)
+    for key in spec:
+        if key not in ("name", "factor"):
+            unknown_key(where, f"vehicle.speed_parameter.{key}", key, ("name", "factor"))
+    if not isinstance(spec.get("name"), str):
+        raise UserError(where, "vehicle.speed_parameter.name", "missing", fix)
+    factor = check_type(spec.get("factor", 1.0), float, where, "vehicle.speed_parameter.factor")
+    if not (math.isfinite(factor) and factor > 0):
+        raise UserError(where, "vehicle.speed_parameter.factor", f"must be > 0, got {factor!r}",
+                        "give the FMU's speed unit per m/s: 1 for m/s, 3.6 for km/h, 2.23694 for mph")
+    return spec["name"], factor
 
 
 def _ports(table, where: str) -> dict:
