@@ -100,6 +100,13 @@ def main(argv=None) -> int:
     rp = sub.add_parser("report", help="reproduce chapters 5-7 beside the thesis (HTML + Markdown)")
     rp.add_argument("--out", type=_folder, default="report", help="output directory (default report/)")
     _batch_options(rp)
+    fe = sub.add_parser("feel", help="the ISO steering-feel tests and the lane change of one car beside Table 2's "
+                        "and the typical car (HTML + Markdown)")
+    fe.add_argument("--vehicle", default=None, help="TOML mapping of your own vehicle FMU (default: the built-in car)")
+    fe.add_argument("--set", action="append", default=[], metavar="INSTANCE.PARAM=VALUE",
+                    help="for the car under test (not for Table 2's and the typical car)")
+    fe.add_argument("--out", type=_folder, default="feel", help="output directory (default feel/)")
+    _batch_options(fe)
     ex = sub.add_parser("export", help="write a scenario as an SSP 1.0 archive")
     ex.add_argument("scenario", help="scenario name (cosim list) or TOML file")
     ex.add_argument("--ssp", type=_folder, required=True, help="the .ssp file to write")
@@ -205,6 +212,8 @@ def _dispatch(args) -> int:
               f"computed, {stats[1]} from the cache, {time.perf_counter() - t0:.1f} s -> {args.out}")
         _warn_uncached(stats[2])
         return 0
+    if args.command == "feel":
+        return _feel(args)
     from .nms.system import run
     from .nms.system.build import DEFAULT_FMU_DIR
     if args.command == "report":
@@ -257,6 +266,22 @@ def _identify(args) -> int:
     else:
         print(f"(identified at --speed {speed:g}: cached for runs with --set vehicle.{swap.speed_parameter}={speed:g}; "
               f"[identified] of {swap.where} keeps the file's own speed)")
+    return 0
+
+
+def _feel(args) -> int:
+    """cosim feel: the steering-feel page of one car; its headline numbers printed."""
+    from .runner.outputs import OutputFolder
+    from .studies import feel
+    with _batch(args) as batch, OutputFolder(args.out, "--out", owned=feel.OUTPUT_FILES) as folder:
+        page = feel.run(args.vehicle, tuple(args.set), batch, folder.staging)
+        feel.write(page, folder.staging)
+        folder.commit()
+        uncached = batch.uncached
+    print(f"feel: {args.out}/index.html ({args.out}/feel.md) for {page['car']['model']}, sha256 {page['car']['sha256'][:16]}")
+    for line in feel.headline(page):
+        print(f"  {line}")
+    _warn_uncached(uncached)
     return 0
 
 
