@@ -38,7 +38,7 @@ LANE_CHANGE_METRICS = ("cones_struck", "iso3888_1", "max_abs_lateral_error_m", "
                        "J_P", "J_MW", "J_PW")
 
 
-def specs(vehicle: str | None, sets: tuple, tests=TESTS) -> dict:
+def specs(vehicle: str | None, sets: tuple, tests: tuple) -> dict:
     """(car, test) -> RunSpec: the car under test with its --vehicle and --set, the two others
     as shipped."""
     out = {}
@@ -49,9 +49,10 @@ def specs(vehicle: str | None, sets: tuple, tests=TESTS) -> dict:
     return out
 
 
-def run(vehicle: str | None, sets: tuple, batch: Batch, out: Path, tests=TESTS) -> dict:
-    """Every run into out/runs, checked first (a swapped car identified there, once per speed);
-    what the page shows."""
+def run(vehicle: str | None, sets: tuple, batch: Batch, out: Path, tests: tuple | None = None) -> dict:
+    """Every run of the tests (default TESTS) into out/runs, checked first (a swapped car
+    identified there, once per speed); what the page shows."""
+    tests = tuple(tests or TESTS)
     jobs = specs(vehicle, sets, tests)
     for spec in jobs.values():
         batch.check(spec)

@@ -105,13 +105,13 @@ def _speed(sc: Scenario, swap, slave) -> dict:
     """The speed the run is for (m/s), given to the FMU through speed_parameter; without one,
     a scenario that sets its speed is refused (the car would keep its own)."""
     values, origin = sc.parameters.values["vehicle"], sc.parameters.origin
-    set_by_flag = origin.get(("vehicle", "vx")) == "--set" and "vx" not in slave.variables
-    scenario_vx = VEHICLE["vx"].value if "vx" not in values or origin[("vehicle", "vx")] == "--set" else values["vx"]
-    run_vx = values["vx"] if set_by_flag else scenario_vx
+    flagged = origin.get(("vehicle", "vx")) == "--set"
+    scenario_vx = values["vx"] if "vx" in values and not flagged else VEHICLE["vx"].value
+    run_vx = values["vx"] if flagged else scenario_vx
     speed = {"scenario_m_s": scenario_vx, "run_m_s": run_vx,
-             "set_by": "--set vehicle.vx" if set_by_flag else f"the scenario {sc.name}"}
+             "set_by": "--set vehicle.vx" if flagged else f"the scenario {sc.name}"}
     if swap.speed_parameter is None:
-        if "vx" in values and (set_by_flag or origin[("vehicle", "vx")] != "--set"):
+        if "vx" in values and not (flagged and "vx" in slave.variables):    # else the FMU's own vx took it
             raise UserError(swap.where, "vehicle.speed_parameter", f"missing: {speed['set_by']} sets the speed "
                             f"{run_vx:.4g} m/s, and {swap.where} names no FMU parameter for it",
                             'add [vehicle] speed_parameter = "NAME" (the FMU parameter of the forward speed; '
@@ -122,7 +122,7 @@ def _speed(sc: Scenario, swap, slave) -> dict:
         return {**speed, "run_m_s": _start(swap, slave) / swap.speed_factor,
                 "set_by": f"--set vehicle.{swap.speed_parameter}"}
     value = run_vx * swap.speed_factor
-    if not math.isclose(_start(swap, slave), value, rel_tol=1e-12):   # unchanged: the file's key stays
+    if not math.isclose(_start(swap, slave), value, rel_tol=1e-6):    # the same: the file's key stays
         swap.instance.start_values[swap.speed_parameter] = value
     return speed
 

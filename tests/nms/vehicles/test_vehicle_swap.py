@@ -172,10 +172,12 @@ def test_error_unconnected_port_to_unknown_variable(port, c_vehicle, fmu_dir, tm
 
 
 def test_scenario_vehicle_parameters_do_not_silently_vanish_with_a_swap(c_vehicle, fmu_dir, tmp_path, capsys):
-    """dlc_20 sets vx for our bicycle: with --vehicle that must be an error, not a 80 km/h run."""
+    """dlc_20 sets vx for the car; a mapping without speed_parameter cannot give it: an error
+    naming the fix, not a 80 km/h run."""
     _, _, mapping = c_vehicle
     code = cli.main(["run", "dlc_20", "--vehicle", str(mapping), "--fmus", str(fmu_dir),
                  "--out", str(tmp_path / "out"), "--no-plots"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1
-    assert "dlc_20.toml" in err[0] and "vx" in err[0] and "[vehicle.parameters]" in err[0]
+    assert f"{mapping}: vehicle.speed_parameter: missing: the scenario dlc_20 sets the speed 5.556 m/s" in err[0]
+    assert "speed_parameter = \"NAME\"" in err[0]
