@@ -176,6 +176,12 @@ def _range(lo, hi, typical) -> str:
     return "" if lo is None else f"{lo:g}-{hi:g}" + (f" (typical {typical:g})" if typical else "")
 
 
+STEERING_NOTE = ("The steering system is ours (SteeringSystem) with Table 2's values unless --set steering.* "
+                 "changes them: the steering torque and its on-centre feel are mostly the steering's (the typical "
+                 "car's e = 3, i_sw = 17, b_r, K_assist put its weave inside the published ranges), the yaw and "
+                 "lateral responses, the understeer and the lane change mostly the car's.")
+
+
 def _title(page: dict) -> str:
     car = page["car"]
     return f"Steering feel of {car['model']}" + (f" ({Path(car['fmu']).name})" if car["mapping"] else "")
@@ -194,11 +200,10 @@ def _car_lines(page: dict) -> list[str]:
 
 
 def render_markdown(page: dict, out: Path) -> str:
-    cars = " | ".join(["yours", "", "Table 2", "", "typical car", ""])
     lines = [f"# {_title(page)}", "", *_car_lines(page), "",
              "The steering robot steers the ISO tests (docs/steering_feel.md); the NMS driver the lane change. "
              "Beside each metric: the published range, Table 2's bicycle and the typical car "
-             "(`scenario.parameter_set=\"typical_car\"`).", ""]
+             "(`scenario.parameter_set=\"typical_car\"`).", "", STEERING_NOTE, ""]
     if page["identified"]:
         speeds = list(page["identified"][0][2])
         lines += ["## The car's identified parameters (equivalent linear bicycle, `cosim identify`)", "",
@@ -209,7 +214,7 @@ def render_markdown(page: dict, out: Path) -> str:
         lines.append("")
     if page["weave"]:
         lines += ["## ISO 13674-1 weave (100 km/h, 0.2 Hz, 0.2 g)", "",
-                  f"| metric | published | {cars} source |", "|---|---|---|---|---|---|---|---|---|"]
+                  "| metric | published | yours | | Table 2 | | typical car | | source |", "|---|---|---|---|---|---|---|---|---|"]
         for metric, lo, hi, typical, source, cells in page["weave"]:
             lines.append(f"| {metric} | {_range(lo, hi, typical)} | "
                          + " | ".join(f"{_v(cells[c][0])} | {_inside(cells[c][1])}" for c in CARS) + f" | {source} |")
@@ -235,7 +240,7 @@ def render_html(page: dict, out: Path) -> str:
     parts = [f"<h1>{esc(_title(page))}</h1><ul>"]
     parts += [f"<li>{esc(line[2:]).replace('`', '')}</li>" for line in _car_lines(page)]
     parts.append("</ul><p>The steering robot steers the ISO tests; the NMS driver the lane change. Beside each metric: "
-                 "the published range, Table 2's bicycle and the typical car.</p>")
+                 f"the published range, Table 2's bicycle and the typical car.</p><p>{esc(STEERING_NOTE)}</p>")
     if page["identified"]:
         speeds = list(page["identified"][0][2])
         parts.append("<h2>The car's identified parameters</h2><table><tr><th>parameter</th><th>unit</th>"

@@ -82,7 +82,9 @@ class RunSpec:
         if self.vehicle is not None:        # the mapping file's text and the bytes of its FMU
             swap = load_vehicle_swap(self.vehicle)
             vehicle = [swap.path.read_text(), file_digest(swap.instance.fmu)]
-        sets = sorted(self.sets) if defaults is None or self.vehicle is not None else self.acting_sets(sc, defaults)
+        # a swapped vehicle's parameters are its FMU's, whose defaults are not ours: every --set of them acts
+        sets = sorted(self.sets) if defaults is None else \
+            self.acting_sets(sc, defaults if self.vehicle is None else {**defaults, "vehicle": {}})
         blob = json.dumps([sc.file.read_text(), sorted(roads), sets, self.step, build, code_id()]
                           + ([vehicle] if vehicle else []))
         return hashlib.sha256(blob.encode()).hexdigest()[:24]
