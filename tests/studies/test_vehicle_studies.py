@@ -102,7 +102,7 @@ def test_a_sweep_and_an_optimisation_drive_your_car(cars, fmu_dir, tmp_path, cap
     assert file_digest(fmu) in (tmp_path / "sweep" / "table.md").read_text()
     # the identification is cached under --cache, by FMU content and mapping
     assert len(list((cache / "identified").glob(f"*-{CODE_ID}.json"))) == 1
-    # again: every run from the cache; another car (the same mapping, another FMU) computes anew
+    # again: every run from the cache
     assert cli.main(["sweep", str(sweep_file), "--out", str(tmp_path / "sweep"), *batch]) == 0
     assert "0 runs computed, 2 from the cache" in capsys.readouterr().out
 
@@ -169,3 +169,19 @@ def test_the_weave_beside_the_published_ranges():
     assert cells == {"yours": (7.0, True), "table2": (0.6, False), "typical_car": ("uncontrollable", None)}
     assert rows["torque_at_0g_Nm"][5]["yours"] == (0.5, False)
     assert rows["ay_at_0Nm_g"][5]["yours"] == (None, None)                 # no published range, no value
+
+
+@pytest.mark.slow
+def test_the_feel_page_of_our_car_with_your_values(fmu_dir, tmp_path, capsys, monkeypatch):
+    """Without --vehicle: our bicycle with the --set values is the car under test; the two it
+    stands beside keep theirs."""
+    monkeypatch.setattr(feel, "TESTS", ("step_steer_80",))
+    out = tmp_path / "feel"
+    assert cli.main(["feel", "--set", "vehicle.C_r=120000", "--out", str(out), "--fmus", str(fmu_dir),
+                     "--cache", str(tmp_path / "cache"), "--workers", "2", "--no-progress"]) == 0
+    assert "for VehicleBicycle (built in)" in capsys.readouterr().out
+    md = (out / "feel.md").read_text()
+    assert "- --set: `vehicle.C_r=120000`" in md and "C_r = 1.2e+05" in md
+    gains = next(line for line in md.splitlines() if "steady_yaw_rate_gain_deg_s_per_100deg" in line).split("|")
+    yours, table2 = float(gains[3]), float(gains[4])
+    assert yours < table2          # a stiffer rear axle: more understeer, less yaw rate per steering angle
