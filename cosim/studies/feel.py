@@ -144,20 +144,22 @@ def plots(page: dict, out: Path) -> list[tuple[str, Path]]:
     return files
 
 
-HEADLINE = (("weave_100", "torque_gradient_at_0g_Nm_per_g", "Nm/g"), ("weave_100", "steering_sensitivity_g_per_100deg",
-             "g/100 deg"), ("step_steer_80", "steady_yaw_rate_gain_deg_s_per_100deg", "deg/s per 100 deg"),
+HEADLINE = (("weave_100", "torque_gradient_at_0g_Nm_per_g", "Nm/g"),
+            ("weave_100", "steering_sensitivity_g_per_100deg", "g/100 deg"),
+            ("step_steer_80", "steady_yaw_rate_gain_deg_s_per_100deg", "deg/s per 100 deg"),
             ("freq_response_80", "yaw_rate_bandwidth_Hz", "Hz"),
-            ("steady_state_circle", "understeer_gradient_deg_per_g", "deg/g"), (LANE_CHANGE, "cones_struck", ""),
-            (LANE_CHANGE, "TOT", "(Table 2's car: 3)"))
+            ("steady_state_circle", "understeer_gradient_deg_per_g", "deg/g"),
+            (LANE_CHANGE, "cones_struck", ""), (LANE_CHANGE, "TOT (over Table 2's car)", ""))
 
 
 def headline(page: dict) -> list[str]:
-    """A line per headline metric: yours, Table 2's, the typical car's."""
+    """A line per headline metric of the tests run: yours, Table 2's, the typical car's."""
     values = {(t, m): v for t, m, v in page["handling"]}
     values.update({("weave_100", m): {c: cells[c][0] for c in CARS} for m, *_, cells in page["weave"]})
-    values.update({(LANE_CHANGE, m.split(" ")[0]): v for m, v in page["lane_change"]})
-    return [f"{test} {metric}: {_v(v['yours'])} {unit} (Table 2 {_v(v['table2'])}, typical car {_v(v['typical_car'])})"
-            for test, metric, unit in HEADLINE if (v := values.get((test, metric))) is not None]
+    values.update({(LANE_CHANGE, m): v for m, v in page["lane_change"]})
+    return [f"{test} {metric}: {_v(v['yours'])}{' ' + unit if unit else ''} (Table 2 {_v(v['table2'])}, "
+            f"typical car {_v(v['typical_car'])})" for test, metric, unit in HEADLINE
+            if (v := values.get((test, metric))) is not None]
 
 
 # -- rendering ---------------------------------------------------------------------------------

@@ -230,8 +230,8 @@ def test_the_probe_names_a_steer_of_the_wrong_sign(monkeypatch, vehicles):
     swap = load_vehicle_swap(str(files["c_deg"]))
     real = identify._drive
 
-    def mirrored(swap_, duration, delta, force):
-        d = real(swap_, duration, delta, force)
+    def mirrored(swap_, duration, delta, force, *progress):
+        d = real(swap_, duration, delta, force, *progress)
         return {k: (-v if k not in ("t", "X") else v) for k, v in d.items()}
     monkeypatch.setattr(identify, "_drive", mirrored)
     with pytest.raises(Exception) as err:

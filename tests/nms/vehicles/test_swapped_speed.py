@@ -163,3 +163,42 @@ def test_the_scenarios_that_change_the_bicycle_itself_stay_refused(cars, fmu_dir
         line = _error(capsys, ["run", name, "--vehicle", str(files["c_deg"]), "--fmus", str(fmu_dir),
                                "--out", str(tmp_path / name)])
         assert f"{name}.toml: vehicle.{key}: sets {key} for VehicleBicycle" in line, line
+
+
+class _Terminal:
+    """stderr of a terminal (isatty), keeping what was written."""
+
+    def __init__(self):
+        self.text = ""
+
+    def write(self, s):
+        self.text += s
+
+    def flush(self):
+        pass
+
+    def isatty(self):
+        return True
+
+
+def test_identifying_shows_a_progress_line_on_a_terminal_only(monkeypatch):
+    """identify.progress_line: the simulated seconds of the probe and the manoeuvres, then the fit."""
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from cosim.nms.vehicles import identify
+    swap = SimpleNamespace(instance=SimpleNamespace(fmu=Path("/x/MyCar.fmu")))
+    terminal = _Terminal()
+    monkeypatch.setattr("sys.stderr", terminal)
+    with identify.progress_line(swap) as bar:
+        assert not bar.disable and bar.total == identify.PROBE_SECONDS + identify.manoeuvres(1.0)[0] + 1
+        ticks = identify._Ticks(bar, identify.PROBE_SECONDS)
+        for t in (0.001, 0.999, 1.0, 2.5):
+            ticks.observe(t, [])
+        assert bar.n == identify.PROBE_SECONDS + 2                 # whole simulated seconds
+    assert "identifying MyCar.fmu" in terminal.text
+    with identify.progress_line(swap, show=False) as bar:
+        assert bar.disable
+    monkeypatch.setattr("sys.stderr", SimpleNamespace(write=lambda s: None, flush=lambda: None, isatty=lambda: False))
+    with identify.progress_line(swap) as bar:
+        assert bar.disable                                          # not a terminal: no line
