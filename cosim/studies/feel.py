@@ -56,9 +56,13 @@ def run(vehicle: str | None, sets: tuple, batch: Batch, out: Path, tests: tuple 
     jobs = specs(vehicle, sets, tests)
     for spec in jobs.values():
         batch.check(spec)
-    folders = {job: out / "runs" / f"{job[0]}-{job[1]}" for job in jobs}
-    summaries = batch.run_into([(spec, folders[job], True) for job, spec in jobs.items()])
-    runs = dict(zip(jobs, summaries))
+    first = {}                      # one run per distinct spec: without --vehicle and --set, yours is Table 2's
+    for job, spec in jobs.items():
+        first.setdefault(spec, job)
+    summaries = dict(zip(first, batch.run_into([(spec, out / "runs" / "-".join(job), True)
+                                                for spec, job in first.items()])))
+    runs = {job: summaries[spec] for job, spec in jobs.items()}
+    folders = {job: out / "runs" / "-".join(first[spec]) for job, spec in jobs.items()}
     return {"vehicle": vehicle, "sets": list(sets), "tests": list(tests), "runs": runs, "folders": folders,
             "car": car_rows(runs, tests), "weave": weave_rows(runs) if "weave_100" in tests else [],
             "handling": handling_rows(runs, tests), "lane_change": lane_change_rows(runs) if LANE_CHANGE in tests else [],

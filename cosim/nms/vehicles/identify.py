@@ -358,7 +358,8 @@ def identify_file(vehicle_file: str, speed: float | None = None, cache: Path | N
     result["key"] = swap.key(sha)
     if speed is not None and abs(result["speed"] - speed) > 0.01 * speed:
         raise UserError(swap.where, "vehicle.speed_parameter", f"the FMU drove at {result['speed']:.4g} m/s with "
-                        f"{swap.speed_parameter} = {speed * swap.speed_factor:g}", "name the parameter that sets the forward speed, with its factor (yours = factor x m/s: 3.6 for km/h)")
+                        f"{swap.speed_parameter} = {speed * swap.speed_factor:g}", "name the parameter that sets the "
+                        "forward speed, with its factor (yours = factor x m/s: 3.6 for km/h)")
     _store(_cache_entry(result["key"], cache), result)
     return Identification(swap, slave, sha, result)
 
