@@ -1,7 +1,8 @@
 """Studies with your own car: `vehicle = "MAP.toml"` in a sweep file, `--vehicle MAP` for
 `cosim optimize`, and the steering-feel page `cosim feel` (cosim/studies/feel.py), with the C
-test car CBicycle and the pythonfmu KmhCar (speed in km/h, steering in degrees); the run cache
-keys on the FMU's bytes and the mapping, the identification is cached under --cache."""
+test car CBicycle (its own names, steering in degrees); the run cache keys on the FMU's bytes
+and the mapping, the identification is cached under --cache. (Every speed-only scenario with
+three foreign cars: tests/nms/vehicles/test_swapped_speed.py.)"""
 from __future__ import annotations
 
 import json
@@ -17,9 +18,8 @@ from cosim.studies import feel
 
 from build_c_vehicle import build_c_vehicle_fmu  # noqa: E402
 from c_vehicle_mapping import C_PORTS, DEG_PER_RAD  # noqa: E402
-from kmh_car import build_kmh_car  # noqa: E402
 
-SHORT = 1.5     # s of the 20 km/h lane change: its straight approach
+SHORT = 1.0     # s of the 20 km/h lane change: its straight approach
 
 
 @pytest.fixture(scope="module")
@@ -31,12 +31,11 @@ def cars(tmp_path_factory):
                       for c, v in C_PORTS.items())
     c_deg = out / "c_deg.toml"
     c_deg.write_text(f'[vehicle]\nfmu = "{fmu.name}"\nspeed_parameter = "speed"\n\n[vehicle.ports]\n{ports}\n')
-    _, kmh = build_kmh_car(out)
     short = out / "short_20.toml"
     text = Scenario.read("dlc_20").file.read_text()
     short.write_text(text.replace('name = "dlc_20"', 'name = "short_20"').replace("duration = 28.0", f"duration = {SHORT}")
                      .replace('reference = "dlc_20"', f'reference = "{short}"'))
-    return out, {"c_deg": c_deg, "kmh": kmh}, short
+    return out, {"c_deg": c_deg}, short
 
 
 SWEEP = """[sweep]
@@ -84,8 +83,9 @@ bounds = [0.0, 1.0]
 
 
 @pytest.mark.slow
-def test_a_sweep_and_an_optimisation_drive_your_car(cars, fmu_dir, tmp_path, capsys):
+def test_a_sweep_and_an_optimisation_drive_your_car(cars, fmu_dir, tmp_path, capsys, monkeypatch):
     folder, files, short = cars
+    monkeypatch.setattr("cosim.studies.optimize.GRID", 3)       # the car is tested here, not the optimiser
     cache = tmp_path / "cache"
     sweep_file = folder / "my_sweep.toml"
     sweep_file.write_text(SWEEP.format(scenario=short))
@@ -131,26 +131,25 @@ def test_a_sweep_names_a_missing_vehicle_file(cars, fmu_dir, tmp_path, capsys):
 
 @pytest.mark.slow
 def test_the_feel_page_of_your_car(cars, fmu_dir, tmp_path, capsys, monkeypatch):
-    """The step steer and the lane change of KmhCar, the pythonfmu car of km/h and degrees (the
-    whole page: the same code over all TESTS)."""
+    """The lane change of CBicycle (the whole page: the same code over all TESTS; the ISO tests'
+    rows: the next two tests)."""
     _, files, _ = cars
-    monkeypatch.setattr(feel, "TESTS", ("step_steer_80", "dlc_80"))
+    monkeypatch.setattr(feel, "TESTS", ("dlc_80",))
     out = tmp_path / "feel"
-    assert cli.main(["feel", "--vehicle", str(files["kmh"]), "--out", str(out), "--fmus", str(fmu_dir),
+    assert cli.main(["feel", "--vehicle", str(files["c_deg"]), "--out", str(out), "--fmus", str(fmu_dir),
                      "--cache", str(tmp_path / "cache"), "--workers", "2", "--no-progress"]) == 0
     printed = capsys.readouterr().out
-    assert "for KmhCar" in printed and "dlc_80 cones_struck: " in printed
+    assert "for CBicycle" in printed and "dlc_80 cones_struck: " in printed
     md, page = (out / "feel.md").read_text(), (out / "index.html").read_text()
-    sha = file_digest(files["kmh"].parent / "KmhCar.fmu")
+    sha = file_digest(files["c_deg"].parent / "CBicycle.fmu")
     assert sha in md and sha in page
     summary = json.loads((out / "runs" / "yours-dlc_80" / "summary.json").read_text())
     identified = summary["vehicle"]["identified"]["parameters"]
-    assert identified["C_f"] == pytest.approx(90000.0, rel=0.02)          # KmhCar's own 90000 N/rad
-    assert f"| C_f | N/rad | {identified['C_f']:.4g} | 6e+04 | 8e+04 |" in md
+    assert identified["C_f"] == pytest.approx(60000.0, rel=1e-3)          # CBicycle's own (Table 2's value)
+    assert f"| m | kg | {identified['m']:.4g} | 1700 | 1700 |" in md
     cones = summary["metrics"]["cones_struck"]
     assert f"| cones_struck | {cones} | " in md and "| TOT (over Table 2's car) | " in md
-    assert "| step_steer_80 | steady_yaw_rate_gain_deg_s_per_100deg | " in md
-    for plot in ("runs/yours-step_steer_80/step_response.png", "runs/yours-dlc_80/path.png"):
+    for plot in ("runs/yours-dlc_80/path.png", "runs/yours-dlc_80/steering_feel.png"):
         assert (out / plot).is_file() and f"src='{plot}'" in page
 
 
@@ -180,7 +179,8 @@ def test_the_feel_page_of_our_car_with_your_values(fmu_dir, tmp_path, capsys, mo
     assert cli.main(["feel", "--set", "vehicle.C_r=120000", "--out", str(out), "--fmus", str(fmu_dir),
                      "--cache", str(tmp_path / "cache"), "--workers", "2", "--no-progress"]) == 0
     assert "for VehicleBicycle (built in)" in capsys.readouterr().out
-    md = (out / "feel.md").read_text()
+    md, page = (out / "feel.md").read_text(), (out / "index.html").read_text()
+    assert "src='runs/yours-step_steer_80/step_response.png'" in page
     assert "- --set: `vehicle.C_r=120000`" in md and "C_r = 1.2e+05" in md
     gains = next(line for line in md.splitlines() if "steady_yaw_rate_gain_deg_s_per_100deg" in line).split("|")
     yours, table2 = float(gains[3]), float(gains[4])
