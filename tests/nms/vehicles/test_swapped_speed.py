@@ -66,14 +66,20 @@ def cars(tmp_path_factory):
 
 def test_the_speed_only_scenarios_are_found():
     assert {"dlc_20", "lane_keeping_20", "weave_100", "weave_100_driver"} <= set(SPEED_ONLY)
+    assert {Scenario.read(n).parameters.values["vehicle"]["vx"] for n in SPEED_ONLY} == {50 / 9, 250 / 9}
+
+
+# CBicycle drives every speed-only scenario; the two others one at each of their speeds (the
+# speed reaches every car the same way: what differs is the FMU, its names, units and axes)
+RUNS = {"c_deg": SPEED_ONLY, "sae": ["dlc_20", "weave_100"], "kmh": ["lane_keeping_20", "weave_100_driver"]}
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("kind", ["c_deg", "sae", "kmh"])
+@pytest.mark.parametrize("kind", list(RUNS))
 def test_every_speed_only_scenario_runs_at_its_speed(kind, cars, fmu_dir, tmp_path):
     files, identified = cars
     parameter, factor = SPEED[kind]
-    for name in SPEED_ONLY:
+    for name in RUNS[kind]:
         vx = Scenario.read(name).parameters.values["vehicle"]["vx"]
         sc = Scenario.load(name, ["scenario.duration=1"], output_interval=0.05)
         s = run.run(sc, tmp_path / name, fmu_dir=fmu_dir, vehicle_file=str(files[kind]), plots=False,
