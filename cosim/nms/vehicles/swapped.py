@@ -106,7 +106,8 @@ def _speed(sc: Scenario, swap, slave) -> dict:
     a scenario that sets its speed is refused (the car would keep its own)."""
     values, origin = sc.parameters.values["vehicle"], sc.parameters.origin
     flagged = origin.get(("vehicle", "vx")) == "--set"
-    scenario_vx = values["vx"] if "vx" in values and not flagged else VEHICLE["vx"].value
+    own = Scenario.read(str(sc.experiment.file)).parameters.values["vehicle"] if flagged else values  # --set replaced it
+    scenario_vx = own.get("vx", VEHICLE["vx"].value)
     run_vx = values["vx"] if flagged else scenario_vx
     speed = {"scenario_m_s": scenario_vx, "run_m_s": run_vx,
              "set_by": "--set vehicle.vx" if flagged else f"the scenario {sc.name}"}

@@ -143,6 +143,13 @@ def test_another_speed_than_the_scenario_s_is_named_and_warned(cars, fmu_dir, tm
     assert s["vehicle"]["speed"]["run_m_s"] == pytest.approx(30.0) and s["vehicle"]["speed"]["scenario_m_s"] == 80 / 3.6
     assert s["vehicle"]["speed"]["measured_in_run_m_s"] == pytest.approx(30.0, rel=1e-3)
     assert any("108 km/h" in w for w in s["warnings"])
+    # --set vehicle.vx (m/s, any car) over a scenario's own speed: named against that speed
+    sc = Scenario.load("dlc_20", ["vehicle.vx=10", "scenario.duration=0.5"], output_interval=0.05)
+    s = run.run(sc, None, fmu_dir=fmu_dir, vehicle_file=str(files["c_deg"]), plots=False,
+                identify_cache=tmp_path / "identified")
+    assert s.ok and s["vehicle"]["speed"]["scenario_m_s"] == 50 / 9 and s["vehicle"]["parameters"]["speed"] == 10.0
+    assert s["vehicle"]["warnings"] == ["--set vehicle.vx drives the car at 10 m/s (36 km/h), the scenario dlc_20 is "
+                                        "for 5.556 m/s (20 km/h): this run (and its reference run) is at the other speed"]
 
 
 def test_a_missing_fmu_names_the_mapping_the_field_and_the_folder(cars, tmp_path, capsys, fmu_dir):
