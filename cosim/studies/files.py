@@ -101,3 +101,17 @@ def list_studies() -> list[tuple[str, str, str]]:
             except UserError as err:
                 out.append((f"{folder}/{path.name}", "", f"cannot read: {err}"))
     return out
+
+
+def vehicle_file(value: str | None, study: str, flag: str | None = None) -> str | None:
+    """The --vehicle mapping of a study: --vehicle on the command line (as given), else the
+    file's `vehicle` (relative to the study file); None: our VehicleBicycle."""
+    if flag is not None:
+        return flag
+    if value is None:
+        return None
+    path = Path(study).parent / value
+    if not path.is_file():
+        raise UserError(study, "vehicle", f"no mapping file {value!r} (looked for {path.resolve()})",
+                        "give the path of your --vehicle TOML, relative to this file, or leave vehicle out")
+    return str(path)

@@ -3,6 +3,7 @@ folder results.csv, summary.json (status, metrics, the parameter values used, th
 the numerics and the FMU build) and, optionally, plots."""
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 from ...master import StopRun, TimeSeries
@@ -14,7 +15,7 @@ from ...runner.summary import RunSummary, Status
 from ..results import metrics
 from ..results.plots import PLOT_FILES    # the names only: matplotlib loads on the first plot
 from ..scenarios import Scenario, check_size, estimate
-from ..vehicles.swapped import swapped_vehicle
+from ..vehicles.swapped import speed_in_run, swapped_vehicle
 from . import coupling
 from .build import DEFAULT_FMU_DIR, prepare
 from .calibrate import PREALLOCATED_ROWS, calibrate
@@ -39,14 +40,14 @@ def run(sc: Scenario, out: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, 
     (cosim/runner/flow.py). extra_metrics(summary) -> dict: metrics added to a run that is ok
     (the normalised costs). identify_cache: the folder of a swapped vehicle's identification
     cache (default: identified/ in the default run cache). progress: a progress line on stderr
-    if it is a terminal and the run takes more than a few seconds (cosim run). error_estimate:
-    summary.json gets coupling_error from two companion runs (coupling.py); tolerance: the
-    error-controlled master.
+    if it is a terminal, while a swapped vehicle is identified and for a run that takes more than
+    a few seconds (cosim run). error_estimate: summary.json gets coupling_error from two companion
+    runs (coupling.py); tolerance: the error-controlled master.
     """
     check_size(sc)
     series = TimeSeries(rows=min(estimate(sc)["rows"], PREALLOCATED_ROWS))
     try:
-        vehicle = swapped_vehicle(sc, vehicle_file, identify_cache) if vehicle_file else None
+        vehicle = swapped_vehicle(sc, vehicle_file, identify_cache, progress) if vehicle_file else None
     except StopRun as err:                  # the swapped FMU broke while it was identified
         return RunSummary.begin({"scenario": sc.name, "status": err.status, "message": err.message, "t_end": 0.0,
                                  "metrics": {}})
@@ -65,7 +66,8 @@ def run(sc: Scenario, out: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, 
     if calibration:
         head["calibration"] = calibration
     folder = OutputFolder(out, "--out", owned=RUN_FILES) if out is not None else None
-    analysis = ScenarioAnalysis(sc, series, road, cones, plots and folder is not None, extra_metrics)
+    analysis = ScenarioAnalysis(sc, series, road, cones, plots and folder is not None, extra_metrics,
+                                vehicle.provenance if vehicle is not None else None)
     analysis.units = column_units(execution, fmu_dir)
     analysis.coupling = coupling.CouplingCheck(sc, execution, fmu_dir, vehicle, error_estimate)
     if not progress:
@@ -74,14 +76,20 @@ def run(sc: Scenario, out: Path | None = None, fmu_dir: Path = DEFAULT_FMU_DIR, 
         return flow.execute(execution, sc.experiment.duration, RunSummary.begin(head), folder, analysis)
 
 
+class VehicleWarning(UserWarning):
+    """What a swapped vehicle's run says of itself: another speed than the scenario's."""
+
+
 class ScenarioAnalysis:
     """The scenario's part of the run flow (cosim/runner/flow.Analysis), for a run with at least
     one sample: the metrics on the recorded series (the normalised costs of extra_metrics and
     the ISO analysis of a run that is ok), then the plots."""
 
-    def __init__(self, sc: Scenario, series: TimeSeries, road, cones, plots: bool, extra_metrics=None):
+    def __init__(self, sc: Scenario, series: TimeSeries, road, cones, plots: bool, extra_metrics=None,
+                 vehicle: dict | None = None):
         self.sc, self.series, self.road, self.cones = sc, series, road, cones
         self.plots, self.extra_metrics = plots, extra_metrics
+        self.vehicle = vehicle          # a swapped vehicle's provenance (its speed, its warnings)
         self.data = None
         self.units = {}           # results.csv column -> unit (column_units)
         self.coupling = None
@@ -93,6 +101,11 @@ class ScenarioAnalysis:
             return
         ok = summary.status is Status.OK
         driver = summary.record["parameters"]["driver"]
+        if self.vehicle is not None:
+            slowed = speed_in_run(data, self.vehicle["speed"])
+            self.vehicle["warnings"] += [slowed] if slowed else []
+            for line in self.vehicle["warnings"]:   # into summary.json's warnings too (the run flow's)
+                warnings.warn(line, VehicleWarning, stacklevel=1)
         summary.metrics = metrics.compute(data, self.road, result.status, sc.costs.cocontraction_time_factor,
                                           sc.experiment.amplitude_window, cones=self.cones, driver_values=driver,
                                           follows_road=follows_road(driver))
