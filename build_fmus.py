@@ -1,4 +1,4 @@
-"""Build the DriverNMS, SteeringSystem and VehicleBicycle FMUs with pythonfmu.
+"""Build the DriverNMS, SteeringSystem, VehicleBicycle and SignalSource FMUs with pythonfmu.
 
     python build_fmus.py [--out DIR]        (also: cosim build [--out DIR])
 
@@ -30,7 +30,8 @@ ROOT = resources.ROOT
 CORE = resources.NMS_MODELS
 SRC = resources.FMUS_SRC
 WRAPPERS = {"DriverNMS": "driver_nms.py", "SteeringSystem": "steering_system.py",
-            "VehicleBicycle": "vehicle_bicycle.py"}
+            "VehicleBicycle": "vehicle_bicycle.py",
+            "SignalSource": "signal_source.py"}     # a scenario's [[input]] in an SSP (cosim export)
 DEFAULT_OUT = resources.default_fmu_dir()   # build/fmus in a clone; see cosim/resources.py
 
 

@@ -69,7 +69,7 @@ TIMEOUT_HELP = ("[s] wall time the command may take; beyond it the run ends as f
 def main(argv=None) -> int:
     parser = _Parser(prog="cosim", description="NMS driver co-simulation")
     sub = parser.add_subparsers(dest="command", required=True)
-    b = sub.add_parser("build", help="build the three FMUs")
+    b = sub.add_parser("build", help="build the FMUs")
     b.add_argument("--out", default=None, help=f"FMU directory (default: {resources.fmu_dir_rule()})")
     sub.add_parser("list", help="list the scenarios")
     r = sub.add_parser("run", help="run one scenario")

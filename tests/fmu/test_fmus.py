@@ -6,23 +6,24 @@ import pytest
 from fmpy.validation import validate_fmu
 
 import build_fmus
-from cosim.nms.system.wiring import MODEL_OF
+from cosim.nms.system.wiring import MODEL_OF, SIGNAL_SOURCE
 from cosim.resources import FMU_PACKAGE_PREFIX
 
 MODELS = tuple(MODEL_OF.values())
+BUILT = (*MODELS, SIGNAL_SOURCE)      # and the source of an [[input]] in an SSP
 
 
-def test_the_build_makes_exactly_the_fmus_the_wiring_connects(fmu_dir):
-    assert set(build_fmus.WRAPPERS) == set(MODELS)
-    assert sorted(p.stem for p in fmu_dir.glob("*.fmu")) == sorted(MODELS)
+def test_the_build_makes_exactly_the_fmus_the_wiring_connects_and_the_signal_source(fmu_dir):
+    assert set(build_fmus.WRAPPERS) == set(BUILT)
+    assert sorted(p.stem for p in fmu_dir.glob("*.fmu")) == sorted(BUILT)
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", BUILT)
 def test_fmu_passes_fmpy_validation(fmu_dir, model):
     assert validate_fmu(str(fmu_dir / f"{model}.fmu")) == []
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", BUILT)
 def test_fmu_runs_standalone_with_default_inputs(fmu_dir, model, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)                      # runs from any directory
     result = fmpy.simulate_fmu(str(fmu_dir / f"{model}.fmu"), stop_time=0.5, output_interval=1e-3)

@@ -8,7 +8,7 @@
     overrides.py   --set INSTANCE.PARAM=VALUE and --set scenario.KEY=VALUE
     numerics.py    the step, the output interval and the size of the run
     listing.py     where scenario files are (resolve) and cosim list
-    signals.py     the input shapes as time functions; toml_checks.py: reading user TOML
+    toml_checks.py reading user TOML (the input shapes as time functions: nms_models/signals.py)
 
 Every problem is a UserError naming the file (or --set, --step, ...), the field and the fix.
 """

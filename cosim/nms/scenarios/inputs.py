@@ -1,10 +1,10 @@
 """The [[input]] entries of a scenario: where each goes (target, path), its shape and the
-shape's fields (signals.py), and an amplitude the run finds for a target ay (calibration)."""
+shape's fields (nms_models/signals.py), and an amplitude the run finds for a target ay (calibration)."""
 from __future__ import annotations
 
 from ...master import UserError
-from ..system import wiring      # wiring.INSTANCES at call time: wiring imports signals.py of this package
-from .signals import OPTIONAL, SHAPE_FIELDS
+from ..system import wiring
+from nms_models.signals import OPTIONAL, SHAPE_FIELDS
 from .toml_checks import check_type, unknown_key
 
 POSITIVE_FIELDS = ("duration", "edge", "frequency", "taper", "f_start", "f_stop")

@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from ..system import wiring      # wiring.INSTANCES at call time: wiring imports signals.py of this package
+from ..system import wiring
 from .listing import resolve
 from .numerics import DEFAULT_STEP, MAX_STABLE_STEP, set_numerics
 from .overrides import apply_overrides

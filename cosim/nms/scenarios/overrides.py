@@ -6,7 +6,7 @@ import tomllib
 from pathlib import Path
 
 from ...master import UserError
-from ..system import wiring      # wiring.INSTANCES at call time: wiring imports signals.py of this package
+from ..system import wiring
 from .numerics import check_numerics
 from .toml_checks import unknown_key
 from .values import SCENARIO_KEYS, set_parameter, set_scenario_key

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ...master import UserError
-from ..system import wiring      # wiring.INSTANCES at call time: wiring imports signals.py of this package
+from ..system import wiring
 from .inputs import check_input
 from .numerics import check_numerics
 from .toml_checks import read_toml, unknown_key

@@ -38,21 +38,21 @@ def build_system(sc: Scenario, fmu_dir: Path, vehicle: SwappedVehicle | None = N
     return SystemStructure(instances, wiring.CONNECTIONS), manipulators
 
 
-def check_built(fmu_dir: Path, instances=wiring.INSTANCES):
-    """One line naming the folder looked in and the fix when an FMU of ours is not built there,
-    or was built from other sources than these (an edited model or an upgraded package: its
-    results would silently be the old model's)."""
+def check_built(fmu_dir: Path, instances=wiring.INSTANCES, models=()):
+    """One line naming the folder looked in and the fix when an FMU of ours (the instances',
+    and the models named) is not built there, or was built from other sources than these (an
+    edited model or an upgraded package: its results would silently be the old model's)."""
     default = Path(fmu_dir).resolve() == DEFAULT_FMU_DIR.resolve()
     fix = ("run 'cosim build', which builds into it" if default
            else f"run 'cosim build --out {fmu_dir}', or give --fmus the folder of the built FMUs")
-    missing = [wiring.fmu_path(fmu_dir, i).name for i in instances if not wiring.fmu_path(fmu_dir, i).is_file()]
+    paths = [wiring.fmu_path(fmu_dir, i) for i in instances] + [Path(fmu_dir) / f"{m}.fmu" for m in models]
+    missing = [path.name for path in paths if not path.is_file()]
     if missing:
         raise UserError(str(fmu_dir), ", ".join(missing),
                         f"FMU not found in {'the default FMU folder (' + resources.fmu_dir_rule() + ')' if default else 'this folder'}",
                         fix)
     current = resources.fmu_package()
-    for instance in instances:
-        path = wiring.fmu_path(fmu_dir, instance)
+    for path in paths:
         try:
             st = path.stat()
             names = _intact_members(str(path.resolve()), st.st_mtime_ns, st.st_size)

@@ -12,10 +12,11 @@ from nms_models.parameters import INTERNAL_MODEL_COPY, STEERING
 from nms_models.driver import driver_road
 
 from ...master import Connection
-from ..scenarios.signals import make_shape
+from nms_models.signals import make_shape
 
 INSTANCES = ("driver", "steering", "vehicle")
 MODEL_OF = {"driver": "DriverNMS", "steering": "SteeringSystem", "vehicle": "VehicleBicycle"}
+SIGNAL_SOURCE = "SignalSource"      # the FMU of an [[input]] in an SSP (ssp_export.py)
 
 CONNECTIONS = (
     Connection(("steering", "sw_angle"), ("driver", "sw_angle")),
@@ -58,20 +59,26 @@ def start_values(parameters: dict, internal_model_copy: str, road: str) -> dict:
 
 
 def route_inputs(inputs: list, steering_values: dict) -> list:
-    """(instance, port, signal, gain) for each experiment input. The front-axle force (D4)
-    reaches the rack as F / e ('rack'), the body at the front axle ('body'), or both."""
+    """(instance, port, signal, gain) for each experiment input (input_routes)."""
+    signals = [make_shape(spec["shape"], spec["fields"]) for spec in inputs]
+    return [(inst, port, signals[i], gain) for i, inst, port, gain in input_routes(inputs, steering_values)]
+
+
+def input_routes(inputs: list, steering_values: dict) -> list:
+    """(index of the input, instance, port, gain) for each route of an experiment input: the
+    front-axle force (D4) reaches the rack as F / e ('rack'), the body at the front axle
+    ('body'), or both."""
     e = float(steering_values.get("e", STEERING["e"].value))
     routes = []
-    for spec in inputs:
-        signal = make_shape(spec["shape"], spec["fields"])
+    for i, spec in enumerate(inputs):
         if spec["target"] == "front_axle_force":
             if spec["path"] in ("rack", "both"):
-                routes.append(("steering", "F_rack_dist", signal, 1.0 / e))
+                routes.append((i, "steering", "F_rack_dist", 1.0 / e))
             if spec["path"] in ("body", "both"):
-                routes.append(("vehicle", "F_dist_front", signal, 1.0))
+                routes.append((i, "vehicle", "F_dist_front", 1.0))
         else:
             inst, _, port = spec["target"].partition(".")
-            routes.append((inst, port, signal, 1.0))
+            routes.append((i, inst, port, 1.0))
     return routes
 
 

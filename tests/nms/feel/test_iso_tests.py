@@ -171,7 +171,7 @@ def test_a_wrong_amplitude_target_is_refused(old, new, field, tmp_path):
 
 
 def test_the_sweep_shape_is_a_smooth_logarithmic_sweep():
-    from cosim.nms.scenarios.signals import make_shape
+    from nms_models.signals import make_shape
     f = {"start": 2.0, "stop": 72.0, "f_start": 0.1, "f_stop": 3.0, "amplitude": 0.5}
     sweep = make_shape("sweep", f)
     t = np.arange(0.0, 74.0, 1e-3)

@@ -130,7 +130,7 @@ def test_list_reports_the_broken_and_lists_the_good(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("first", ["cosim.nms.system.wiring", "cosim.nms.system.run", "cosim.nms.scenarios"])
 def test_the_package_imports_whichever_module_comes_first(first):
-    """wiring imports signals.py of this package, whose __init__ imports the rest: no cycle at import."""
+    """The scenarios package and the wiring import each other's modules: no cycle at import, whichever comes first."""
     import subprocess
     import sys
     code = f"import {first}; from cosim.nms.scenarios import Scenario; Scenario.load('ff_step')"

@@ -5,7 +5,7 @@ from nms_models import parameters
 from nms_models.driver import CHOICES, INTERNAL_COPY
 
 from cosim.nms.scenarios import Scenario
-from cosim.nms.scenarios.signals import SHAPE_FIELDS
+from nms_models.signals import SHAPE_FIELDS
 
 BOUNDED = {name: p for name, p in parameters.BY_NAME.items() if p.min is not None or p.max is not None}
 INSTANCE_OF = {**{k: "vehicle" for k in parameters.VEHICLE}, **{k: "steering" for k in parameters.STEERING},

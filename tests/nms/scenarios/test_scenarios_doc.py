@@ -8,7 +8,7 @@ from nms_models import parameters
 from nms_models.driver import CHOICES, SWITCHES
 
 from cosim.nms.scenarios import SCENARIO_KEYS
-from cosim.nms.scenarios.signals import SHAPE_FIELDS
+from nms_models.signals import SHAPE_FIELDS
 from cosim.studies import optimize, sweep
 
 DOC = (Path(__file__).resolve().parents[3] / "docs" / "scenarios.md").read_text()

@@ -167,8 +167,6 @@ def test_export_binds_each_string_choice_and_its_enumeration_twin(exported):
 
 
 def test_export_refuses_what_an_ssp_cannot_carry(capsys, tmp_path, fmu_dir):
-    code, _, err = cli(capsys, "export", "lane_keeping_relaxed", "--ssp", tmp_path / "x.ssp", "--fmus", fmu_dir)
-    one_line_error(code, err, "lane_keeping_relaxed.toml: input[0]", "SSP 1.0 has no time functions")
     (tmp_path / "road.csv").write_text("x,y\n0,0\n100,0\n200,1\n")
     (tmp_path / "csv.toml").write_text('[scenario]\nname = "csv"\ndescription = "d"\nthesis = "t"\n'
                                        'duration = 1.0\nroad = "road.csv"\n')
