@@ -135,12 +135,13 @@ def _after_co_simulation(root) -> int:
     return children.index(root.find("CoSimulation")) + 1
 
 
-def compile_loader(tmp: Path) -> tuple[Path | None, str]:
+def compile_loader(tmp: Path, standalone: bool = False) -> tuple[Path | None, str]:
     """fmus_src/loader.c compiled for this interpreter: (library, "") or (None, why not).
 
     The loader is the FMU's binary on Linux: it loads and starts this build's Python when the
     host has none (else one named by NMS_COSIM_PYTHON or on PATH, of this minor version), and
-    forwards every call to pythonfmu's binary (docs/importing.md "Which Python an FMU uses")."""
+    forwards every call to pythonfmu's binary (docs/importing.md "Which Python an FMU uses").
+    standalone: the Python the FMU carries in resources/python instead (python_runtime)."""
     import sysconfig
     if sys.platform != "linux":
         return None, f"the loader is built on Linux only, not on {sys.platform}"
@@ -161,9 +162,13 @@ def compile_loader(tmp: Path) -> tuple[Path | None, str]:
         f"#define NMS_LIBPYTHON {_c_string(str(libpython))}",
         f"#define NMS_PYTHON_HOME {_c_string(sys.base_prefix)}",
         f"#define NMS_PYTHON_PREFIX {_c_string(sys.prefix)}",
-        "static const char *const NMS_PYTHON_PATH[] = {" + ", ".join(map(_c_string, search)) + ", NULL};", ""]))
-    library = tmp / "loader.so"
-    cmd = [gcc, "-shared", "-fPIC", "-O2", "-Wall", f"-I{include}", f"-I{fmi2}", f"-I{tmp}",
+        "static const char *const NMS_PYTHON_PATH[] = {" + ", ".join(map(_c_string, search)) + ", NULL};",
+        *(["#define NMS_STANDALONE 1",
+           f"#define NMS_BUNDLED_LIBPYTHON {_c_string(libpython.name)}",
+           f"#define NMS_BUNDLED_STDLIB {_c_string(_stdlib_zip_name())}",
+           f"#define NMS_BUNDLED_LIBDIR {_c_string(_libdir_name())}"] if standalone else []), ""]))
+    library = tmp / ("loader_standalone.so" if standalone else "loader.so")
+    cmd = [gcc, "-shared", "-fPIC", "-O2", "-Wall", "-Wno-unused-function", f"-I{include}", f"-I{fmi2}", f"-I{tmp}",
            "-o", str(library), str(SRC / "loader.c"), "-ldl", "-lpthread"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
@@ -215,13 +220,14 @@ def install_loader(fmu: Path, loader: Path):
             z.writestr(name, data)
 
 
-def build(out: Path = DEFAULT_OUT, loader: bool = True) -> list[Path]:
-    """Build the FMUs into out. pythonfmu imports the wrappers to write the model description;
-    those build-time imports are removed again, so that an FMU later loaded in this process
-    runs the code packed in its resources, not the build's."""
+def build(out: Path = DEFAULT_OUT, loader: bool = True, standalone: bool = False) -> list[Path]:
+    """Build the FMUs into out (standalone: each carrying its own Python, python_runtime).
+    pythonfmu imports the wrappers to write the model description; those build-time imports are
+    removed again, so that an FMU later loaded in this process runs the code packed in its
+    resources, not the build's."""
     saved_path, saved_modules = list(sys.path), set(sys.modules)
     try:
-        return _build(Path(out).resolve(), loader)
+        return _build(Path(out).resolve(), loader, standalone)
     finally:
         sys.path[:] = saved_path
         tag = resources.fmu_source_hash()
@@ -230,13 +236,18 @@ def build(out: Path = DEFAULT_OUT, loader: bool = True) -> list[Path]:
                 del sys.modules[name]
 
 
-def _build(out: Path, loader: bool) -> list[Path]:
+def _build(out: Path, loader: bool, standalone: bool) -> list[Path]:
     from pythonfmu.builder import FmuBuilder
     out.mkdir(parents=True, exist_ok=True)
     tag, package = resources.fmu_source_hash(), resources.fmu_package()
     built = []
     with tempfile.TemporaryDirectory(prefix="nmsfmu_") as tmp:
-        library, why_not = compile_loader(Path(tmp)) if loader else (None, "built with --no-loader")
+        library, why_not = compile_loader(Path(tmp), standalone) if loader else (None, "built with --no-loader")
+        if standalone and library is None:
+            from cosim.master.errors import UserError
+            raise UserError("--standalone", "loader", f"a standalone FMU needs the loader, which cannot be built: "
+                            f"{why_not}", "install gcc and the Python development headers, or build without --standalone")
+        runtime = python_runtime(Path(tmp)) if standalone else None
         sys.path.insert(0, str(ROOT))
         if library is None:
             print(f"build_fmus: plain pythonfmu binaries ({why_not}): C and C++ hosts then need the "
@@ -267,8 +278,107 @@ def _build(out: Path, loader: bool) -> list[Path]:
                 sys.path.remove(str(Path(tmp)))
             if library is not None:
                 install_loader(Path(fmu), library)
+            if runtime is not None:
+                add_runtime(Path(fmu), runtime)
             built.append(Path(fmu))
     return built
+
+
+# -- standalone FMUs: the Python each carries (build --standalone, docs/importing.md) ------------------
+RUNTIME_MEMBER = "resources/python"      # in the FMU; the loader finds it beside binaries/
+# Left out of the standard library: what a model that computes never imports (GUI, IDE, package
+# installers, test suites, old tools) and the static library; of lib-dynload, the modules of those.
+STDLIB_LEFT_OUT = {"site-packages", "lib-dynload", "test", "idlelib", "tkinter", "turtledemo", "turtle.py",
+                   "ensurepip", "lib2to3", "distutils", "pydoc_data", "sqlite3", "curses", "dbm", "venv",
+                   "__phello__", "__pycache__"}
+DYNLOAD_LEFT_OUT = ("_test", "_ctypes_test", "_tkinter", "xx", "_xx", "_curses", "readline", "_sqlite3", "_dbm",
+                    "_gdbm", "nis", "ossaudiodev", "spwd", "_crypt", "audioop")
+# Anywhere in the bundle: test suites, typing stubs, C headers and static libraries
+TREE_LEFT_OUT = {"tests", "test", "idle_test", "__pycache__", "include", "f2py", "distutils", "_pyinstaller", "doc",
+                 "conftest.py", "py.typed"}
+SUFFIXES_LEFT_OUT = (".pyi", ".pxd", ".h", ".c", ".a", ".pc")
+PACKAGES = ("numpy", "numpy.libs", "pythonfmu")
+PYTHONFMU_LEFT_OUT = {"resources"}      # pythonfmu's build-time binaries: the FMU has its own
+
+
+def _stdlib_zip_name() -> str:
+    return f"python{sys.version_info.major}{sys.version_info.minor}.zip"
+
+
+def _libdir_name() -> str:
+    return f"python{sys.version_info.major}.{sys.version_info.minor}"
+
+
+def python_runtime(tmp: Path) -> Path:
+    """tmp/python: this interpreter's shared libpython, the standard library compiled into one
+    zip, lib-dynload, and numpy and pythonfmu in site-packages, compiled (sourceless .pyc: no
+    compilation at the first import, and half the size), each trimmed (STDLIB_LEFT_OUT, ...);
+    the interpreter's shared libraries stripped of their debugging symbols when strip is there."""
+    import sysconfig
+    root = tmp / "python"
+    lib = root / "lib" / _libdir_name()
+    stdlib = Path(sysconfig.get_paths()["stdlib"])
+    site = Path(sysconfig.get_paths()["purelib"])
+    (root / "lib").mkdir(parents=True)
+    shutil.copy2(_libpython(), root / "lib" / _libpython().name)
+    with zipfile.ZipFile(root / "lib" / _stdlib_zip_name(), "w", zipfile.ZIP_DEFLATED) as zf:
+        for path in _tree(stdlib, STDLIB_LEFT_OUT):
+            if path.suffix == ".py":
+                code = _compiled(path, stdlib)
+                if code is not None:
+                    zf.writestr(str(path.relative_to(stdlib).with_suffix(".pyc")), code)
+    dynload = stdlib / "lib-dynload"
+    (lib / "lib-dynload").mkdir(parents=True)
+    for path in sorted(dynload.glob("*.so")):
+        if not path.name.startswith(DYNLOAD_LEFT_OUT):
+            shutil.copy2(path, lib / "lib-dynload" / path.name)
+    for package in PACKAGES:
+        left_out = TREE_LEFT_OUT | (PYTHONFMU_LEFT_OUT if package == "pythonfmu" else set())
+        for path in _tree(site / package, left_out):
+            target = lib / "site-packages" / path.relative_to(site)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            if path.suffix == ".py":
+                code = _compiled(path, site)
+                if code is not None:
+                    target.with_suffix(".pyc").write_bytes(code)
+            elif not path.name.endswith(SUFFIXES_LEFT_OUT):
+                shutil.copy2(path, target)
+    strip = shutil.which("strip")
+    if strip:      # the interpreter's own libraries; a wheel's (numpy.libs, patched by auditwheel) break
+        shared = [root / "lib" / _libpython().name, *(lib / "lib-dynload").glob("*.so")]
+        subprocess.run([strip, "--strip-unneeded", *map(str, shared)], capture_output=True)
+    return root
+
+
+def _tree(folder: Path, left_out: set):
+    """Every file under folder, without the names in left_out (files or folders, at any depth)."""
+    for path in sorted(folder.iterdir()):
+        if path.name in left_out or path.is_symlink() and path.is_dir():
+            continue
+        if path.is_dir():
+            yield from _tree(path, left_out)
+        elif path.is_file():
+            yield path
+
+
+def _compiled(path: Path, base: Path) -> bytes | None:
+    """The .pyc of a source file (unchecked hash: valid without its source); None for a file
+    that does not compile (test data in the tree)."""
+    from importlib._bootstrap_external import _code_to_hash_pyc
+    source = path.read_bytes()
+    try:
+        code = compile(source, str(path.relative_to(base)), "exec", dont_inherit=True)
+    except (SyntaxError, ValueError):
+        return None
+    return bytes(_code_to_hash_pyc(code, importlib.util.source_hash(source), checked=False))
+
+
+def add_runtime(fmu: Path, runtime: Path):
+    """The runtime into the FMU as resources/python (the loader of a standalone build starts it)."""
+    with zipfile.ZipFile(fmu, "a", zipfile.ZIP_DEFLATED) as z:
+        for path in sorted(runtime.rglob("*")):
+            if path.is_file():
+                z.write(path, f"{RUNTIME_MEMBER}/{path.relative_to(runtime)}")
 
 
 def main(argv=None):
@@ -276,8 +386,12 @@ def main(argv=None):
     parser.add_argument("--out", default=str(DEFAULT_OUT), help="directory for the FMUs")
     parser.add_argument("--no-loader", action="store_true",
                         help="plain pythonfmu binaries, without the loader (docs/importing.md)")
+    parser.add_argument("--standalone", action="store_true",
+                        help="each FMU carries its own Python and numpy: runs on Linux x86-64 without Python")
     args = parser.parse_args(argv)
-    for fmu in build(Path(args.out), loader=not args.no_loader):
+    if args.standalone and args.no_loader:
+        parser.error("--standalone needs the loader: leave out --no-loader")
+    for fmu in build(Path(args.out), loader=not args.no_loader, standalone=args.standalone):
         print(fmu)
 
 

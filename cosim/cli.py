@@ -71,6 +71,9 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     b = sub.add_parser("build", help="build the FMUs")
     b.add_argument("--out", default=None, help=f"FMU directory (default: {resources.fmu_dir_rule()})")
+    b.add_argument("--standalone", action="store_true",
+                   help="each FMU carries its own Python runtime and numpy: runs on Linux x86-64 without Python "
+                        "(docs/importing.md)")
     sub.add_parser("list", help="list the scenarios")
     r = sub.add_parser("run", help="run one scenario")
     r.add_argument("scenario", help="scenario name (cosim list) or TOML file")
@@ -160,7 +163,7 @@ def _dispatch(args) -> int:
         sys.path.insert(0, str(resources.ROOT))      # build_fmus.py beside cosim/ (clone or site-packages)
         import build_fmus
         try:
-            fmus = build_fmus.build(out)
+            fmus = build_fmus.build(out, standalone=args.standalone)
         except OSError as err:                       # e.g. the disk filled up while the FMUs were written
             raise UserError("--out", str(out), f"cannot write the FMUs: {err.strerror or err}",
                             "give a folder for the FMUs on a file system with room you can write to") from None

@@ -30,9 +30,18 @@
  *   no second libpython enters the process. When all fail, fmi2Instantiate logs each place tried
  *   and what was missing there, and names NMS_COSIM_PYTHON.
  *
+ * - A standalone FMU (cosim build --standalone: NMS_STANDALONE defined) carries its Python in
+ *   resources/python of the unpacked FMU, beside binaries/ (found from this file's own path):
+ *   lib/NMS_BUNDLED_LIBPYTHON, the standard library as compiled modules in lib/NMS_BUNDLED_STDLIB,
+ *   lib/NMS_BUNDLED_LIBDIR/lib-dynload and .../site-packages (numpy, pythonfmu). No other Python
+ *   is looked for. In a process whose Python runs already (a Python host such as FMPy, or a
+ *   standalone FMU loaded before this one: one process holds one interpreter) that Python is
+ *   used when it is PY_MM, the bundle's site-packages appended to its sys.path (the host's own
+ *   numpy and pythonfmu come first); another version is refused with one message.
+ *
  * loader_config.h (written by build_fmus.py) defines NMS_LIBPYTHON, NMS_PYTHON_HOME,
  * NMS_PYTHON_PREFIX (the build's sys.prefix, for messages) and NMS_PYTHON_PATH (NULL-terminated
- * list of module search paths).
+ * list of module search paths), or for a standalone FMU NMS_STANDALONE and the NMS_BUNDLED_* names.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -383,11 +392,81 @@ static int try_path(Python *py, int load) {
     return 0;
 }
 
+#ifdef NMS_STANDALONE
+static char bundle[PATH_MAX];            /* resources/python of this FMU */
+static char bundle_paths[3][PATH_MAX];
+
+/* resources/python of the unpacked FMU: <fmu>/binaries/linux64/<this>.so -> <fmu>/resources/python */
+static int locate_bundle(void) {
+    Dl_info self;
+    char path[PATH_MAX];
+    if (!dladdr((void *)&locate_bundle, &self) || !self.dli_fname || !realpath(self.dli_fname, path)) return 0;
+    char *binaries = dirname(dirname(path));     /* <fmu>/binaries */
+    snprintf(bundle, sizeof bundle, "%.*s/resources/python", (int)(sizeof bundle - 24), dirname(binaries));
+    return 1;
+}
+
+/* the FMU's own Python, checked with stat only */
+static int try_bundled(Python *py, int load) {
+    if (!locate_bundle()) { note("this FMU's own Python (cannot locate the FMU binary)"); return 0; }
+    snprintf(py->libpython, sizeof py->libpython, "%s/lib/%s", bundle, NMS_BUNDLED_LIBPYTHON);
+    snprintf(py->home, sizeof py->home, "%s", bundle);
+    snprintf(py->prefix, sizeof py->prefix, "%s", bundle);
+    snprintf(bundle_paths[0], PATH_MAX, "%s/lib/%s", bundle, NMS_BUNDLED_STDLIB);
+    snprintf(bundle_paths[1], PATH_MAX, "%s/lib/%s/lib-dynload", bundle, NMS_BUNDLED_LIBDIR);
+    snprintf(bundle_paths[2], PATH_MAX, "%s/lib/%s/site-packages", bundle, NMS_BUNDLED_LIBDIR);
+    for (int i = 0; i < 3; i++) py->paths[i] = bundle_paths[i];
+    py->paths[3] = NULL;
+    note("this FMU's own Python %s", bundle);
+    const char *missing = load && !is_file(py->libpython) ? py->libpython
+        : !is_file(bundle_paths[0]) ? bundle_paths[0] : !is_dir(bundle_paths[1]) ? bundle_paths[1]
+        : !on_path(py->paths, "numpy") ? "numpy in site-packages" : !on_path(py->paths, "pythonfmu")
+        ? "pythonfmu in site-packages" : NULL;
+    if (missing) { note(" (missing: %s; the FMU was unpacked incompletely)", missing); return 0; }
+    return load_libpython(py, load);
+}
+
+/* A Python running in the process already: used when it is PY_MM, with the bundle's site-packages
+ * after its own path; else refused (one interpreter per process). */
+static int use_running_python(void) {
+    PYFN(Py_GetVersion);
+    const char *version = p_Py_GetVersion ? p_Py_GetVersion() : "?";
+    size_t n = strlen(PY_MM);
+    if (strncmp(version, PY_MM, n) != 0 || (version[n] >= '0' && version[n] <= '9')) {
+        snprintf(load_error, sizeof load_error, "this standalone FMU carries Python %s (with numpy), but the host "
+                 "process runs Python %.*s, and one process holds one Python: run it in a host without Python "
+                 "(a C or C++ tool, libcosim) or in a Python %s host (e.g. FMPy on Python %s)",
+                 PY_MM, (int)strcspn(version, " "), version, PY_MM, PY_MM);
+        return 0;
+    }
+    if (!locate_bundle()) return 1;      /* the host's own packages, then */
+    PYFN(PyGILState_Ensure);
+    PYFN(PyGILState_Release);
+    PYFN(PySys_GetObject);
+    PYFN(PyUnicode_DecodeFSDefault);
+    PYFN(PyList_Append);
+    PYFN(PyErr_Clear);
+    char site[PATH_MAX];
+    snprintf(site, sizeof site, "%s/lib/%s/site-packages", bundle, NMS_BUNDLED_LIBDIR);
+    PyGILState_STATE gil = p_PyGILState_Ensure();
+    PyObject *path = p_PySys_GetObject("path"), *entry = p_PyUnicode_DecodeFSDefault(site);
+    if (!path || !entry || p_PyList_Append(path, entry) != 0) p_PyErr_Clear();
+    if (entry) { PYFN(Py_DecRef); p_Py_DecRef(entry); }
+    p_PyGILState_Release(gil);
+    return 1;
+}
+#endif
+
 /* the first usable candidate in py (its libpython loaded when load), or 0 with load_error set */
 static int find_python(Python *py, int load) {
     memset(py, 0, sizeof *py);
     tried[0] = fallback[0] = 0;
     n_seen = 0;
+#ifdef NMS_STANDALONE
+    if (try_bundled(py, load)) return 1;
+    snprintf(load_error, sizeof load_error, "cannot start the Python of this standalone FMU. Tried: %s", tried);
+    return 0;
+#endif
     if (try_build(py, load)) return 1;
     char build_note[sizeof tried];
     snprintf(build_note, sizeof build_note, "%s", tried);
@@ -409,7 +488,11 @@ static int find_python(Python *py, int load) {
 static int ensure_python(void) {
     if (broken) return 0;
     int (*is_initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+#ifdef NMS_STANDALONE
+    if (is_initialized && is_initialized()) return use_running_python();
+#else
     if (is_initialized && is_initialized()) return 1;
+#endif
     if (is_initialized) {                  /* a libpython in the process, not started: it is started */
         PYFN(Py_GetVersion);
         const char *version = p_Py_GetVersion ? p_Py_GetVersion() : "?";
