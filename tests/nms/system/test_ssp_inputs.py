@@ -182,15 +182,17 @@ def test_fmpys_ssp_runner_on_an_export_with_inputs_computes_what_cosim_run_compu
     assert worst == 0.0
 
 
-def test_libcosim_on_an_export_with_inputs_computes_what_cosim_run_computes(kinds, fmu_dir, tmp_path):
+@pytest.mark.parametrize("name", ["sweep_both", "constant"])
+def test_libcosim_on_an_export_with_inputs_computes_what_cosim_run_computes(name, kinds, fmu_dir, tmp_path):
+    """The constant too: libcosim exchanges the sources' outputs at t = 0 (FMPy's runner does not)."""
     pytest.importorskip("libcosimpy")
     from tests.fmu.test_libcosim import LIBCOSIM_RUN
-    export(load(kinds / "sweep_both.toml"), tmp_path / "x.ssp", fmu_dir)
+    export(load(kinds / f"{name}.toml"), tmp_path / "x.ssp", fmu_dir)
     proc = subprocess.run([sys.executable, "-c", LIBCOSIM_RUN, str(tmp_path / "x.ssp"), "2"], cwd=tmp_path,
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     theirs = json.loads(proc.stdout.strip().splitlines()[-1])
-    ours = cosim_run_every_step(load(kinds / "sweep_both.toml"), fmu_dir)
+    ours = cosim_run_every_step(load(kinds / f"{name}.toml"), fmu_dir)
     assert {c for c in ours if c != "time"} <= set(theirs)
     # libcosim's steps are t_k+1 - t_k from nanoseconds (1e-16 s of jitter); the sources keep to
     # the grid of its first step (nms_models.signals.communication_time): measured 0.0
