@@ -197,3 +197,20 @@ def test_libcosim_on_an_export_with_inputs_computes_what_cosim_run_computes(name
     # libcosim's steps are t_k+1 - t_k from nanoseconds (1e-16 s of jitter); the sources keep to
     # the grid of its first step (nms_models.signals.communication_time): measured 0.0
     assert {c: theirs[c] - ours[c][-1] for c in ours if c != "time" and theirs[c] != ours[c][-1]} == {}
+
+
+@pytest.mark.parametrize("inputs, fragments", [
+    ("[[input]]\ntarget = \"driver.sw_angle_command\"\nshape = \"table\"\ntime = [{times}]\nvalue = [{values}]\n",
+     ["input[0].time", "a table of 33 points is longer than the 32 a SignalSource carries", "fix: give the table at"]),
+    ("[[input]]\ntarget = \"vehicle.F_dist_front\"\nshape = \"constant\"\namplitude = 1.0\n\n"
+     "[[input]]\ntarget = \"front_axle_force\"\npath = \"both\"\nshape = \"constant\"\namplitude = 2.0\n",
+     ["input[1].target", "vehicle.F_dist_front is driven already", "an SSP connects one source to an input"]),
+])
+def test_an_input_an_ssp_cannot_carry_is_refused_in_one_line(inputs, fragments, fmu_dir, tmp_path, capsys):
+    text = inputs.format(times=", ".join(f"{t}.0" for t in range(33)), values=", ".join(["0.0"] * 33))
+    (tmp_path / "x.toml").write_text(HEAD.format(name="x") + text)
+    code = main(["export", str(tmp_path / "x.toml"), "--ssp", str(tmp_path / "x.ssp"), "--fmus", str(fmu_dir)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "Traceback" not in err[0], err
+    assert all(f in err[0] for f in fragments) and "x.toml" in err[0], err[0]
+    assert not (tmp_path / "x.ssp").exists()
