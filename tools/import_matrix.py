@@ -170,13 +170,16 @@ def fmu_matrix(builds: dict, work: Path) -> list[str]:
 
 # -- scenarios --------------------------------------------------------------------------------------
 def cosim_run_every_step(name: str, fmu_dir: Path) -> tuple[dict, object]:
-    """What cosim run computes (run.run: the calibration, then build.prepare), every step."""
-    sc = scenarios.Scenario.load(name, [])
-    h = sc.numerics.step
-    sc = scenarios.Scenario.load(name, [], output_interval=h)
-    for i, spec in enumerate(sc.experiment.inputs):
+    """What cosim run computes (run.run: the calibration, then build.prepare), every step. The
+    calibration with the scenario's own output interval, as cosim run (and cosim export) does:
+    it measures ay on the recorded samples."""
+    own = scenarios.Scenario.load(name, [])
+    for i, spec in enumerate(own.experiment.inputs):
         if "calibrate" in spec:
-            calibrate(sc, i, fmu_dir)
+            calibrate(own, i, fmu_dir)
+    sc = scenarios.Scenario.load(name, [], output_interval=own.numerics.step)
+    for spec, found in zip(sc.experiment.inputs, own.experiment.inputs):
+        spec["fields"] = dict(found["fields"])
     series = TimeSeries()
     execution, _, _ = nms_build.prepare(sc, fmu_dir, observers=[series])
     result = execution.run(until=sc.experiment.duration)
