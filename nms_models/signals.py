@@ -128,11 +128,12 @@ def source_fields(shape: str, values: dict) -> dict:
 
 def communication_time(current_time: float, step_size: float, grid: float) -> float:
     """The time at the end of a communication step: n grid (grid: the host's first step) when
-    within 1e-9 grid of such a multiple, as our master places the points (t_k = k h), so that a
-    source outputs at t_k exactly what a manipulator adds at t_k. Hosts that sum t += h (FMPy)
-    or pass t_k+1 - t_k from nanoseconds (libcosim: 1e-16 s off at t = 1 s) would otherwise
-    drift from it by rounding; n step_size would multiply libcosim's jitter by n. Else
-    current_time + step_size (a host that changes its step)."""
+    within 1e-9 of the time (or of grid) from such a multiple, as our master places the points
+    (t_k = k h), so that a source outputs at t_k exactly what a manipulator adds at t_k. Hosts
+    that sum t += h (FMPy: 5.8e-11 s off after 74 s at 1 ms) or pass t_k+1 - t_k from
+    nanoseconds (libcosim: 1e-16 s of jitter per step) would otherwise drift from it by
+    rounding; n step_size would multiply libcosim's jitter by n. Else current_time + step_size
+    (a host that changes its step)."""
     t = current_time + step_size
     n = round(t / grid)
-    return n * grid if abs(n * grid - t) <= 1e-9 * grid else t
+    return n * grid if abs(n * grid - t) <= 1e-9 * max(abs(t), grid) else t

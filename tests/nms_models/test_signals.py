@@ -72,10 +72,10 @@ def test_communication_time_is_the_masters_k_h_exactly_and_other_hosts_are_snapp
     h = 1e-3
     assert all(communication_time((k - 1) * h, h, h) == k * h for k in range(1, 20001))
     t = 0.0
-    for k in range(1, 7001):                       # a host that sums t += h (FMPy) drifts ...
+    for k in range(1, 100_001):                    # a host that sums t += h (FMPy) drifts ...
         assert communication_time(t, h, h) == k * h    # ... the source does not
         t += h
-    assert t != 7.0
+    assert abs(t - 100.0) > 1e-11                  # at 100 s: 1.1e-10 s off
     ns = [k * 1_000_000 for k in range(7001)]      # libcosim: nanoseconds, steps t_k+1 - t_k in s
     steps = [b * 1e-9 - a * 1e-9 for a, b in zip(ns, ns[1:])]
     assert len(set(steps)) > 1                     # they jitter
