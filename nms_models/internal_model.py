@@ -14,12 +14,18 @@ the copy's arm angle and rate are the expected hand position (the moving referen
 interpretation D8 variants: "full" (arm + steering + vehicle, relative degree 5), "vehicle_only"
 (steering + vehicle, relative degree 2: the driver ignores his arm), "second_order"
 (K + B s + J s^2 fitted to the full inverse) and "zeroth_order" (its static gain).
+
+With the EPS (eps.py) the plant is nonlinear; the driver's model takes it linearised about the
+centre (`eps_about_centre`): the same linear steering system with the boost curve's slope at
+zero torque as K_assist and the motor's inertia in the rack mass.
 """
 from __future__ import annotations
 
 import numpy as np
 from .linalg import balance_scaling
 
+from . import parameters
+from .eps import boost_curve_from_parameters
 from .lti import LinearSystem
 from .nms import arm_system
 from .steering import steering_system
@@ -27,6 +33,18 @@ from .vehicle import BicycleVehicle
 
 INTERNAL_MODELS = ("full", "second_order", "zeroth_order", "vehicle_only")
 IM_OUTPUTS = ("T_ff", "th_ref", "w_ref", "th_sw_exp", "w_sw_exp", "T_hand_exp")
+
+
+def eps_about_centre(values: dict) -> dict:
+    """The linear steering system the EPS of SteeringSystem parameter values is about the centre,
+    as the values of steering.steering_system it changes: K_assist = d boost / d T_tb at T_tb = 0
+    (at the boost curve's speed), m_r + J_motor r_swr^2 as the rack mass. Left out: the motor's
+    torque lag (milliseconds, beyond the driver's band) and the friction, which has no slope
+    about the centre (a presliding spring for the first tenth of a millimetre, a constant force
+    beyond): the driver's correction and reflexes meet it as a disturbance."""
+    p = {**parameters.values(parameters.STEERING), **values}
+    return {"K_assist": boost_curve_from_parameters(values).centre_gain(),
+            "m_r": p["m_r"] + p["J_motor"] * p["r_swr"] ** 2}
 
 
 def steering_vehicle(**plant) -> LinearSystem:

@@ -93,7 +93,36 @@ STEERING = {
     "i_sw": Parameter(14.7, "1", "overall steering ratio (wheel angle / road-wheel angle)", "Table 2", **between(0.1, 100)),
     "e": Parameter(100.0, "1", "tyre force to rack force ratio, F_r = F_y,front / e (lumped kinematics)",
                    "Table 2", **between(0.1, 1e4)),
-    "K_assist": Parameter(0.0, "1", "power assist gain, T_assist = K_assist T_s (0..10 Nm/Nm)", "interpretation D2", **between(0, 100)),
+    "K_assist": Parameter(0.0, "1", "power assist gain, T_assist = K_assist T_s (0..10 Nm/Nm); with the EPS the "
+                          "parametric boost curve's on-centre gain", "interpretation D2", **between(0, 100)),
+    # The EPS (steering_model = "eps", nms_models/eps.py); the linear steering system ignores them.
+    "J_motor": Parameter(0.0, "kg.m2", "EPS: assist motor and gear inertia referred to the pinion", "EPS, our model",
+                         **between(0, 10)),
+    "tau_assist": Parameter(0.005, "s", "EPS: time constant of the assist motor's torque (current loop and "
+                            "filter)", "EPS, our model", **between(1e-4, 1)),
+    "K_boost_high": Parameter(0.0, "1", "EPS: parametric boost curve's gain beyond the knee [Nm/Nm]",
+                              "EPS, our model", **between(0, 100)),
+    "T_boost_knee": Parameter(0.0, "N.m", "EPS: parametric boost curve's knee (torsion-bar torque where the gain "
+                              "changes from K_assist to K_boost_high)", "EPS, our model", **between(0, 100)),
+    "v_boost": Parameter(80 / 3.6, "m/s", "EPS: vehicle speed the boost curve is read at (the run copies the "
+                         "vehicle's vx)", "EPS, our model", **between(0, 120)),
+    "T_fric_column": Parameter(0.0, "N.m", "EPS: Coulomb (breakaway) friction torque of the upper column",
+                               "EPS, our model", **between(0, 100)),
+    "a_presl_column": Parameter(0.005, "rad", "EPS: presliding angle of the column friction (Dahl: stiffness "
+                                "T_fric_column / a_presl_column)", "EPS, our model", **between(1e-6, 1)),
+    "F_fric_rack": Parameter(0.0, "N", "EPS: Coulomb (breakaway) friction force of rack, pinion and motor gear",
+                             "EPS, our model", **between(0, 1e5)),
+    "x_presl_rack": Parameter(1e-4, "m", "EPS: presliding travel of the rack friction (Dahl: stiffness "
+                              "F_fric_rack / x_presl_rack)", "EPS, our model", **between(1e-7, 0.01)),
+}
+# The steering system's String parameters: the model, and the boost curve's CSV (eps.py).
+STEERING_CHOICES = {
+    "steering_model": ("linear", "steering system: linear (the thesis' eq. 16-20) | eps (torsion bar, boost "
+                                 "curve, motor, friction)"),
+}
+STEERING_TEXTS = {
+    "boost_curve": ("", "EPS: boost-curve CSV (header torsion_bar_torque_Nm then speeds in km/h, cells the assist "
+                        "at the pinion in Nm); empty: the parametric curve K_assist / T_boost_knee / K_boost_high"),
 }
 
 DRIVER = {

@@ -20,6 +20,7 @@ from .listing import resolve
 from .numerics import DEFAULT_STEP, MAX_STABLE_STEP, set_numerics
 from .overrides import apply_overrides
 from .reading import read_into
+from .values import check_boost_curve_speed
 
 
 @dataclass
@@ -87,6 +88,7 @@ class Scenario:
         sc = cls.read(name_or_path)
         sc.apply_overrides(overrides)
         set_numerics(sc, step=step, output_interval=output_interval, allow_large=allow_large)
+        check_boost_curve_speed(sc)
         return sc
 
     def apply_overrides(self, sets) -> None:

@@ -8,13 +8,14 @@ import math
 from pathlib import Path
 
 from nms_models.driver import CHOICES, INTERNAL_COPY
+from nms_models.eps import STEERING_MODELS, BoostCurveError, read_boost_table
 from nms_models.parameter_sets import PARAMETER_SETS
-from nms_models.parameters import BY_NAME
+from nms_models.parameters import BY_NAME, VEHICLE
 from nms_models.road import NAMED_ROADS, read_csv_points
 from nms_models.vehicle import TYRE_MODELS
 
 from ...master import UserError
-from .listing import resolve
+from .listing import SCENARIO_DIR, resolve
 from .toml_checks import MAX_TEXT_BYTES, check_type, unknown_key
 
 # [scenario] key -> (part, type)
@@ -52,7 +53,7 @@ def name_problem(name: str) -> str | None:
 
 ANALYSES = ("weave", "step_steer", "frequency_response", "steady_state_circle")   # iso_tests.py
 ALLOWED = {("driver", k): allowed for k, (_, allowed, _) in CHOICES.items() if allowed} | \
-    {("vehicle", "tyre_model"): TYRE_MODELS}             # the String choices of our FMUs
+    {("vehicle", "tyre_model"): TYRE_MODELS, ("steering", "steering_model"): STEERING_MODELS}   # our FMUs' choices
 
 
 def _one_of(value, allowed, where, fieldname):
@@ -107,6 +108,8 @@ def apply_parameter_set(sc, name: str, where: str, fieldname: str):
     for inst, values in PARAMETER_SETS[name].values.items():
         for key, value in values.items():
             if (inst, key) not in sc.parameters.origin:
+                if (inst, key) == ("steering", "boost_curve"):
+                    value = str(SCENARIO_DIR / value)          # a set's curve is a file of scenarios/
                 sc.parameters.values[inst][key] = value
                 sc.parameters.origin[(inst, key)] = f"parameter set {name}"
 
@@ -132,11 +135,48 @@ def check_road(value: str, base: Path, where: str, fieldname: str) -> str:
     return str(road_path)
 
 
+def check_boost_curve(value: str, base: Path, where: str, fieldname: str) -> str:
+    """The path of a readable boost-curve CSV (relative to base, nms_models/eps.py) made absolute."""
+    path = (base / value).resolve()
+    fix = "give the path of a boost-curve CSV relative to the scenario (docs/scenarios.md)"
+    if not path.is_file():
+        raise UserError(where, fieldname, f"boost-curve file {'is not a regular file' if path.exists() else 'not found'}"
+                        f": {path}", fix)
+    if path.stat().st_size > MAX_TEXT_BYTES:
+        raise UserError(where, fieldname, f"boost-curve file {path} is larger than "
+                        f"{MAX_TEXT_BYTES // 2**20} MiB", fix)
+    try:
+        read_boost_table(path)
+    except BoostCurveError as err:
+        raise UserError(where, fieldname, f"boost-curve file {path}, {err.where}: {err.problem}", err.fix) from None
+    except OSError as err:
+        raise UserError(where, fieldname, f"boost-curve file {path} cannot be read ({err.strerror})", fix) from None
+    return str(path)
+
+
+def check_boost_curve_speed(sc):
+    """The boost curve of an EPS scenario covers the vehicle's speed (a one-column curve: any)."""
+    steering = sc.parameters.values.get("steering", {})
+    path = steering.get("boost_curve")
+    if steering.get("steering_model") != "eps" or not path:
+        return
+    table = read_boost_table(path)
+    kmh = 3.6 * float(sc.parameters.values.get("vehicle", {}).get("vx", VEHICLE["vx"].value))
+    speeds = table.speeds_kmh
+    if len(speeds) > 1 and not speeds[0] - 1e-9 <= kmh <= speeds[-1] + 1e-9:
+        origin = sc.parameters.origin.get(("steering", "boost_curve"), str(sc.file))
+        raise UserError(origin, "steering.boost_curve", f"the boost curve {path} covers {speeds[0]:g}-{speeds[-1]:g} "
+                        f"km/h, not the vehicle's {kmh:g} km/h", "add a speed column covering the vehicle speed "
+                        "(the assist is interpolated between columns, never extrapolated)")
+
+
 def set_parameter(sc, inst: str, key: str, value, where: str, fieldname: str, base: Path | None = None):
     """One start value of an FMU parameter: a choice among its allowed strings, a finite number
     within the bounds of the parameter table, a boolean or a string."""
     if inst == "driver" and key == "road" and isinstance(value, str):
         value = check_road(value, base or sc.file.parent, where, fieldname)
+    if inst == "steering" and key == "boost_curve" and isinstance(value, str) and value:
+        value = check_boost_curve(value, base or sc.file.parent, where, fieldname)
     allowed = ALLOWED.get((inst, key))
     if allowed and isinstance(value, str):
         _one_of(value, allowed, where, fieldname)

@@ -14,6 +14,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from nms_models.driver import driver_from_parameters
+from nms_models.eps import EpsSteering
 from nms_models.steering import steering_from_parameters
 from nms_models.vehicle import BicycleVehicle
 
@@ -46,16 +47,24 @@ class MonolithicReference:
         values = wiring.start_values(sc.parameters.values, sc.parameters.internal_model_copy, sc.experiment.road)
         self.driver = d = driver_from_parameters(values["driver"])
         self.vehicle = BicycleVehicle.from_parameters(values["vehicle"])
-        self.steering = steering_from_parameters(values["steering"])
+        if values["steering"].get("steering_model") == "eps":       # the EPS: nonlinear, the FMU's equations
+            self.steering = EpsSteering(values["steering"])
+            self._steering_derivatives = lambda xs, u: self.steering.derivatives(xs, *u)
+            self._delta = self.steering.delta
+        else:
+            self.steering = steering_from_parameters(values["steering"])
+            self._steering_derivatives = lambda xs, u: self.steering.A @ xs + self.steering.B @ u
+            self._delta = lambda xs: self.steering.C[2] @ xs
+        n_s = self.steering.n_states
         self.inputs = self._inputs(wiring.route_inputs(sc.experiment.inputs, values["steering"]))
         self.n_d = d.desired_path.n_states
         n_p = d.perception.n_states if d.perception is not None else 0
-        # state layout: vehicle 5 | steering 4 | desired path n_d | arm 4 | correction integral 1
-        #               | Smith perception n_p
-        self.vehicle_states, self.steering_states = slice(0, 5), slice(5, 9)
-        self.desired_states = slice(9, 9 + self.n_d)
-        self.arm_states = slice(9 + self.n_d, 13 + self.n_d)
-        self.correction_integral = 13 + self.n_d
+        # state layout: vehicle 5 | steering n_s (4 linear, 7 EPS) | desired path n_d | arm 4
+        #               | correction integral 1 | Smith perception n_p
+        self.vehicle_states, self.steering_states = slice(0, 5), slice(5, 5 + n_s)
+        self.desired_states = slice(5 + n_s, 5 + n_s + self.n_d)
+        self.arm_states = slice(5 + n_s + self.n_d, 9 + n_s + self.n_d)
+        self.correction_integral = 9 + n_s + self.n_d
         self.perception_states = slice(self.correction_integral + 1, self.correction_integral + 1 + n_p)
         self.n = self.correction_integral + 1 + n_p
         p = d.p
@@ -130,7 +139,7 @@ class MonolithicReference:
         else:
             ya = d.arm.C @ xa + d.arm.D @ u_arm
             T_hand = ya[0]
-        delta = self.steering.C[2] @ xs
+        delta = self._delta(xs)
         F_body = self.inputs["vehicle.F_dist_front"](t)
         Fyf, _, ay = self.vehicle.outputs(x[self.vehicle_states], delta, F_body)
         return dict(p=p, yd=yd, u_arm=u_arm, ya=ya, T_hand=T_hand, T_brain=T_brain, reflex=reflex,
@@ -141,7 +150,7 @@ class MonolithicReference:
         dx = np.empty(self.n)
         dx[self.vehicle_states] = self.vehicle.derivatives(x[self.vehicle_states], s["delta"], s["F_body"])
         u_s = np.array([s["T_hand"], s["Fyf"], self.inputs["steering.F_rack_dist"](t)])
-        dx[self.steering_states] = self.steering.A @ x[self.steering_states] + self.steering.B @ u_s
+        dx[self.steering_states] = self._steering_derivatives(x[self.steering_states], u_s)
         dp = self.driver.desired_path
         dx[self.desired_states] = dp.A @ x[self.desired_states] + dp.B[:, 0] * s["p"]
         arm = self.driver.arm

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from nms_models.parameters import INTERNAL_MODEL_COPY, STEERING
+from nms_models.parameters import INTERNAL_MODEL_COPY, STEERING, VEHICLE
 from nms_models.driver import driver_road
+from nms_models.internal_model import eps_about_centre
 
 from ...master import Connection
 from ..scenarios.signals import make_shape
@@ -49,6 +50,13 @@ def start_values(parameters: dict, internal_model_copy: str, road: str) -> dict:
     driver, and with an 'adapted' driver (D8) its im_* copy of every plant value set."""
     values = {name: dict(parameters.get(name, {})) for name in INSTANCES}
     values["driver"].setdefault("road", road)
+    if values["steering"].get("steering_model") == "eps":
+        # the EPS reads its boost curve at the vehicle's (constant) speed; an adapted driver
+        # knows it linearised about the centre (nms_models/internal_model.eps_about_centre)
+        values["steering"].setdefault("v_boost", values["vehicle"].get("vx", VEHICLE["vx"].value))
+        if internal_model_copy == "adapted":
+            for key, value in eps_about_centre(values["steering"]).items():
+                values["driver"].setdefault(f"im_{key}", value)
     if internal_model_copy == "adapted":
         for inst in ("vehicle", "steering"):
             for key, value in values[inst].items():
