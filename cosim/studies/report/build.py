@@ -15,13 +15,14 @@ from ... import resources
 from ...master import read_results
 from .. import claims, optimize, sweep
 from ..runs import Batch, RunSpec
+from . import eps
 from . import steering_feel as feel
 from .figures import FIGURE_RUNS, bode_figures, overlay_figures, tyre_figure
 from .render import render_html, render_markdown
 from .table6 import compare_table6
 
 OUTPUT_FILES = ("index.html", "report.md", "table6", "optimize_driver", "optimize_steering", "steering_feel",
-                "optimize_steering_feel", "runs", "*.png")
+                "optimize_steering_feel", "optimize_eps_boost", "runs", "*.png")
 CLAIM_RUNS = ("dlc_80", "dlc_80_pacejka", "dlc_80_front_half", "dlc_80_rear_sixth", "dlc_80_im_second_order",
               "dlc_80_im_zeroth_order", "lane_keeping_preview_only", "lane_keeping_relaxed", "lane_keeping_cocontracted")
 
@@ -48,6 +49,7 @@ def build(out: Path, batch: Batch) -> dict:
         optima[name] = optimize.run(spec, batch)
         optimize.write(spec, optima[name], out / f"optimize_{name}")
     steering_feel = feel.build(out, batch, optima["steering"])
+    eps_section = eps.build(out, batch)            # the EPS beside the linear assist
     runs = dict(zip(CLAIM_RUNS, batch.run([RunSpec(n) for n in CLAIM_RUNS])))
     verdicts = claims.evaluate({"table6": rows, "optima": optima, "runs": runs})
     bode = [tyre_figure(out)] + bode_figures(out)
@@ -55,7 +57,7 @@ def build(out: Path, batch: Batch) -> dict:
     cells, counts = compare_table6(table6, rows)
     wall = time.perf_counter() - t0
     report = {"verdicts": verdicts, "counts": counts, "cells": cells, "optima": optima, "bode": bode,
-              "figures": figures, "feel": steering_feel, "lane_changes": {n: r for n, r in runs.items() if n.startswith("dlc")},
+              "figures": figures, "feel": steering_feel, "eps": eps_section, "lane_changes": {n: r for n, r in runs.items() if n.startswith("dlc")},
               "wall": wall, "computed": batch.computed, "cached": batch.cached}
     (out / "report.md").write_text(render_markdown(report))
     (out / "index.html").write_text(render_html(report, out))

@@ -5,6 +5,7 @@ import html
 from pathlib import Path
 
 from ..claims import fmt
+from . import eps
 
 # A line per model interpretation; the full text with its reasons is docs/interpretations.md.
 INTERPRETATIONS = [
@@ -44,6 +45,7 @@ def render_markdown(r: dict) -> str:
     lines += ["", "## Figures", ""] + [f"- {t}: `{p.name}`" for t, p in r["figures"].items()] + \
         [f"- `{p.name}`" for p in r["bode"]]
     lines += feel_markdown(r)
+    lines += eps.markdown(r)
     return "\n".join(lines) + "\n"
 
 
@@ -115,6 +117,7 @@ def render_html(r: dict, out: Path) -> str:
     for png in r["bode"]:
         parts.append(f"<h3>{esc(png.stem)}</h3><img src='{png.name}' width=560>")
     parts.append(feel_html(r, out))
+    parts.append(eps.html_section(r, out))
     style = "table{border-collapse:collapse;font:12px sans-serif}td,th{border:1px solid #999;padding:2px 5px}"
     return f"<!doctype html><meta charset=utf-8><title>NMS driver report</title><style>{style}</style>{''.join(parts)}\n"
 

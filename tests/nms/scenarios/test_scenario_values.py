@@ -16,12 +16,14 @@ def test_the_bounds_of_the_table_are_physics_narrowed_to_the_plausible():
     """Interpretations C9 and C10: every parameter has a finite plausible range [min, max] inside
     its physical bounds (positive, non-negative, a level, E <= 1, at least one stage)."""
     positive = {"vx", "m", "Iz", "a", "b", "J_s", "m_r", "r_swr", "i_sw", "e", "J_arm", "T_limit", "f_act",
-                "f_butterworth", "tau_visual", "tau_proprio", "K_cont", "beta_act", "vehicle_length"}
+                "f_butterworth", "tau_visual", "tau_proprio", "K_cont", "beta_act", "vehicle_length",
+                "tau_assist", "a_presl_column", "x_presl_rack"}
     non_negative = {"b_sw", "k_s", "b_s", "b_r", "K_assist", "C_f", "C_r", "T_prev", "tau_spin",
                     "tau_gto", "tau_corr", "B_cont", "pac_B", "pac_C", "pac_D", "vehicle_width", "K_gto",
                     "K_int_relax", "B_int_relax", "K_int_tensed", "B_int_tensed", "K_p_relax", "K_v_relax",
                     "K_p_tensed", "K_v_tensed", "P_corr", "I_corr", "D_corr", "K_brain_original",
-                    "K_servo", "B_servo", "P_y", "P_psi"}
+                    "K_servo", "B_servo", "P_y", "P_psi",
+                    "J_motor", "K_boost_high", "T_boost_knee", "v_boost", "T_fric_column", "F_fric_rack"}
     assert set(BOUNDED) == set(parameters.BY_NAME)
     for name, p in BOUNDED.items():
         assert p.min is not None and p.max is not None and p.min < p.max and not p.min_exclusive, name
