@@ -97,3 +97,23 @@ def test_changing_communication_steps_keep_the_accuracy_of_the_steps_used(fmu_di
     dY2, dT2, _ = errors(run_scenario, dlc_reference, 2e-3)
     print(f"variable steps: dY {dY:.3g} m, dT {dT:.3g} Nm; fixed 2 ms: dY {dY2:.3g} m, dT {dT2:.3g} Nm")
     assert dY < 1.5 * dY2 and dT < 1.5 * dT2                # measured 1.06 and 1.17 times
+
+
+EPS_FIRST_3_S = ('scenario.parameter_set="eps_car"', "scenario.duration=3.0")
+
+
+def test_eps_car_converges_to_the_reference_of_the_same_eps_code(run_scenario):
+    """The lane change's first 3 s (both lane changes' first half) with the EPS car: the FMU's
+    EPS (nms_models/eps.py, RK4 substeps) against the reference's DOP853 of the same
+    derivatives; the co-simulation error falls with the square of the macro step."""
+    sc = scenario.read("dlc_80")
+    scenario.apply_overrides(sc, list(EPS_FIRST_3_S))
+    _, fine, _ = run_scenario("dlc_80", step=1e-3, sets=EPS_FIRST_3_S, output_interval=2e-3)
+    _, coarse, _ = run_scenario("dlc_80", step=2e-3, sets=EPS_FIRST_3_S, output_interval=2e-3)
+    ref = MonolithicReference(sc).run(sc.experiment.duration, fine["time"])
+    peak = np.max(np.abs(ref["driver.T_hand"]))
+    dT1, dT2 = (np.max(np.abs(d["driver.T_hand"] - ref["driver.T_hand"])) for d in (fine, coarse))
+    dY1 = np.max(np.abs(fine["vehicle.Y"] - ref["vehicle.Y"]))
+    print(f"EPS car: dT {dT1:.3g} Nm at 1 ms, {dT2:.3g} Nm at 2 ms (peak {peak:.3g}); dY {dY1:.3g} m")
+    assert dY1 < 0.005 and dT1 < 0.02 * peak
+    assert np.log2(dT2 / dT1) > 1.7
