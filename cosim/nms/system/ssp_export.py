@@ -45,6 +45,19 @@ def enum_codes(slave: ModelDescription, name: str) -> dict:
     return {value: i for i, value in enumerate(CODES.get(name, ()), 1)}
 
 
+def _boost_curve_for_ssp(steering_values: dict, where: str):
+    """The EPS's boost_curve is a file path, not a choice (no Enumeration twin): a CSV cannot
+    travel, as a CSV road cannot; the parametric curve's "" is the FMU's default and is left out."""
+    curve = steering_values.get("boost_curve")
+    if curve:
+        raise UserError(where, "steering.boost_curve", f"the boost-curve CSV {curve} cannot travel in an SSP: "
+                        "SteeringSystem opens the path as given, and no SSP runner tells it where it unpacked "
+                        "the archive's resources/", 'export with steering.boost_curve="" (the parametric curve: '
+                        "K_assist, T_boost_knee, K_boost_high), or run the CSV curve with cosim run")
+    if curve == "":
+        del steering_values["boost_curve"]
+
+
 def export(sc: Scenario, ssp: Path, fmu_dir: Path = build.DEFAULT_FMU_DIR) -> dict:
     where = str(sc.file)
     build.check_built(Path(fmu_dir))         # built from these sources, and intact: they go into the SSP as they are
@@ -61,6 +74,7 @@ def export(sc: Scenario, ssp: Path, fmu_dir: Path = build.DEFAULT_FMU_DIR) -> di
                         "the path as given (relative to the working directory of the process that simulates), "
                         "and no SSP runner tells it where it unpacked the archive's resources/",
                         f"export with road = {named}, or run the CSV road with cosim run")
+    _boost_curve_for_ssp(system.instances["steering"].start_values, where)
     twins = 0
     for name, inst in system.instances.items():
         slave = ModelDescription.read(inst.fmu, inst.where, f"{name}.fmu")
