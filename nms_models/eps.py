@@ -30,11 +30,15 @@ import math
 from . import parameters
 
 STEERING_MODELS = ("linear", "eps")
-# RK4 substep [s]. The fastest eigenvalue is the Dahl states' relaxation |rate| / presliding
-# travel: eps_car's column friction relaxes at 1000 1/s at a wheel rate of 200 deg/s, and RK4
-# is stable to 2.8 / SUBSTEP = 5600 1/s (1100 deg/s); the modes of wheel, rack and motor lie
-# below 200 rad/s. A motor lag below SUBSTEP sets the substep instead.
+# RK4 substep [s]: the modes of wheel, rack and motor lie below 200 rad/s; a motor lag below
+# SUBSTEP sets the substep instead. The fastest eigenvalue is the Dahl states' relaxation
+# |rate| / presliding travel, which grows with the rate (eps_car's column: 1000 1/s at 200
+# deg/s): a step takes as many substeps as keep it below DAHL_STEP / substep at the rates of
+# the step's start, inside RK4's stability limit of 2.8 / substep with room for the rates to
+# grow within the step (at a fixed substep a fast manoeuvre's rates pass the limit and diverge).
 SUBSTEP = 5e-4
+DAHL_STEP = 1.0
+MAX_SUBSTEPS = 10000      # per macro step: beyond it the rates are a diverged run's
 TORQUE_HEADER = "torsion_bar_torque_Nm"
 
 
@@ -201,6 +205,12 @@ class EpsSteering:
     def torsion_bar(self, x) -> float:
         return self.k_s * (x[0] - self.r * x[2]) + self.b_s * (x[1] - self.r * x[3])
 
+    def dahl_rate(self, x) -> float:
+        """The Dahl states' relaxation rate at state x [1/s] (0 without friction)."""
+        column = abs(x[1]) / self.a_presl if self.T_fc else 0.0
+        rack = abs(x[3]) / self.x_presl if self.F_fr else 0.0
+        return column if column > rack else rack
+
     def derivatives(self, x, T_hand: float, Fy_front: float, F_rack_dist: float) -> list:
         th, w, _, v, T_a, T_f, F_f = x
         T_tb = self.torsion_bar(x)
@@ -244,11 +254,15 @@ class EpsStepper:
         u0 = (T_hand, Fy_front, F_rack_dist)
         slopes = (0.0, 0.0, 0.0) if prev is None else tuple((a - b) / h_last for a, b in zip(u0, prev))
         self.prev_u = u0
-        f, x, dt = self.model.derivatives, self.x, self.h / self.n_sub
+        f, x = self.model.derivatives, self.x
+        n_sub, need = self.n_sub, self.h * self.model.dahl_rate(x) / DAHL_STEP
+        if need > n_sub:                       # (NaN: a diverged state, refused by the FMU's output check)
+            n_sub = math.ceil(min(need, MAX_SUBSTEPS))
+        dt = self.h / n_sub
         T0, F0, D0 = u0
         sT, sF, sD = slopes
         half, sixth = 0.5 * dt, dt / 6.0
-        for j in range(self.n_sub):
+        for j in range(n_sub):
             s = j * dt
             m = s + half
             k1 = f(x, T0 + sT * s, F0 + sF * s, D0 + sD * s)

@@ -46,7 +46,7 @@ PARAMETER_SETS = {
     "eps_car": ParameterSet(
         "a passenger car with electric power steering: torsion bar, boost curve, motor, friction",
         values={"steering": {"steering_model": "eps", "boost_curve": "eps_car_boost.csv",
-                             "e": 3.0, "i_sw": 17.0, "k_s": 115.0, "J_motor": 0.05, "tau_assist": 0.005,
+                             "e": 3.0, "i_sw": 17.0, "k_s": 115.0, "J_motor": 0.05, "tau_assist": 0.001,
                              "T_fric_column": 0.2, "a_presl_column": 0.0035,
                              "F_fric_rack": 200.0, "x_presl_rack": 1e-4},
                 "vehicle": {"C_f": 80000.0, "C_r": 120000.0}},
@@ -63,8 +63,10 @@ PARAMETER_SETS = {
                             "other compliances are stiffer and lumped in it",
             "steering.J_motor": "an assist motor rotor of about 2e-4 kg m^2 behind a worm gear of about 16, at the "
                                 "pinion (0.05 kg m^2, 550 kg of rack mass): the inertia a column EPS adds",
-            "steering.tau_assist": "5 ms: an assist torque loop of about 30 Hz bandwidth (current control and the "
-                                   "torque sensor's filter)",
+            "steering.tau_assist": "1 ms: the assist torque's lag behind the torsion-bar torque (current control of "
+                                   "about 1 kHz and the torque sensor's filter); at 5 ms a boost gain beyond 1 makes "
+                                   "the torsion-bar mode (10-20 Hz, wheel against pinion and motor) unstable, the "
+                                   "instability real EPS controllers compensate (tests/nms_models/test_eps.py)",
             "steering.T_fric_column": "0.2 Nm of upper-column friction (bearings, seals) felt at the wheel "
                                       "unassisted; presliding angle 0.2 deg",
             "steering.a_presl_column": "see steering.T_fric_column",

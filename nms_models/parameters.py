@@ -98,8 +98,8 @@ STEERING = {
     # The EPS (steering_model = "eps", nms_models/eps.py); the linear steering system ignores them.
     "J_motor": Parameter(0.0, "kg.m2", "EPS: assist motor and gear inertia referred to the pinion", "EPS, our model",
                          **between(0, 10)),
-    "tau_assist": Parameter(0.005, "s", "EPS: time constant of the assist motor's torque (current loop and "
-                            "filter)", "EPS, our model", **between(1e-4, 1)),
+    "tau_assist": Parameter(0.001, "s", "EPS: time constant of the assist motor's torque (current loop and "
+                            "torque-sensor filter)", "EPS, our model", **between(1e-4, 1)),
     "K_boost_high": Parameter(0.0, "1", "EPS: parametric boost curve's gain beyond the knee [Nm/Nm]",
                               "EPS, our model", **between(0, 100)),
     "T_boost_knee": Parameter(0.0, "N.m", "EPS: parametric boost curve's knee (torsion-bar torque where the gain "

@@ -10,6 +10,7 @@ from cosim.resources import SCENARIOS
 from nms_models import parameters
 from nms_models.eps import BoostCurve, BoostCurveError, EpsSteering, EpsStepper, read_boost_table
 from nms_models.internal_model import eps_about_centre
+from nms_models.parameter_sets import PARAMETER_SETS
 from nms_models.steering import SteeringStepper, steering_from_parameters
 
 SHIPPED = SCENARIOS / "eps_car_boost.csv"
@@ -154,3 +155,46 @@ def test_motor_inertia_is_rack_mass_in_the_linearisation():
     lin = eps_about_centre(values)
     assert lin["K_assist"] == pytest.approx(1.0)              # the curve's on-centre gain at 80 km/h
     assert lin["m_r"] == pytest.approx(50.0 + 0.05 * (6000 * math.pi / 180) ** 2)
+
+
+def test_fast_steering_stays_stable_and_converged():
+    """A 2 Hz, 20 Nm hand torque on the EPS car's free steering (wheel rates near 20 rad/s, the
+    column's Dahl state relaxing at 6000 1/s, beyond RK4's limit at a fixed 0.5 ms substep):
+    the substeps follow the rates, and 1 ms steps agree with 0.1 ms steps."""
+    values = {**{k: v for k, v in PARAMETER_SETS["eps_car"].values["steering"].items()},
+              "boost_curve": str(SHIPPED), "v_boost": 80 / 3.6}
+    model = EpsSteering(values)
+
+    def inputs(t):
+        return 20.0 * math.sin(2 * math.pi * 2.0 * t), 0.0, 0.0
+    _, coarse = run(model, 1e-3, 1000, inputs)
+    _, fine = run(model, 1e-4, 10000, inputs)
+    assert np.max(np.abs(coarse[:, 1])) > 15.0                  # rad/s at the wheel
+    assert np.max(np.abs(coarse[:, 0] - fine[9::10, 0])) < 1e-3 * np.max(np.abs(fine[:, 0]))
+
+
+def linearised(model, x0, u=(0.0, 0.0, 0.0), eps=1e-7):
+    """The Jacobian of the model's own derivatives at x0 (central differences)."""
+    n = model.n_states
+    J = np.zeros((n, n))
+    for i in range(n):
+        up, down = list(x0), list(x0)
+        up[i] += eps
+        down[i] -= eps
+        J[:, i] = (np.array(model.derivatives(up, *u)) - np.array(model.derivatives(down, *u))) / (2 * eps)
+    return J
+
+
+@pytest.mark.parametrize("tau, gain, stable", [(1e-3, 8.0, True), (5e-3, 3.0, False)])
+def test_the_assist_lag_decides_the_torsion_bar_mode_stability(tau, gain, stable):
+    """The EPS car's free steering about a boost gain (friction out): with eps_car's 1 ms lag
+    even a gain of 8 leaves every mode damped; a 5 ms lag with a gain of 3 makes the torsion-bar
+    mode (wheel against pinion and motor, 10-20 Hz) grow, the instability of a slow assist."""
+    values = {**{k: v for k, v in PARAMETER_SETS["eps_car"].values["steering"].items() if k != "boost_curve"},
+              **FRICTIONLESS, "K_assist": gain, "T_boost_knee": 0.0, "K_boost_high": gain, "tau_assist": tau}
+    eigen = np.linalg.eigvals(linearised(EpsSteering(values), [0.0] * 7)[:5, :5])
+    fastest = eigen[np.argmax(eigen.real)]
+    if stable:
+        assert fastest.real < 1e-6
+    else:
+        assert fastest.real > 1.0 and 10.0 < abs(fastest.imag) / (2 * math.pi) < 25.0
