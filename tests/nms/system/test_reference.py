@@ -115,5 +115,5 @@ def test_eps_car_converges_to_the_reference_of_the_same_eps_code(run_scenario):
     dT1, dT2 = (np.max(np.abs(d["driver.T_hand"] - ref["driver.T_hand"])) for d in (fine, coarse))
     dY1 = np.max(np.abs(fine["vehicle.Y"] - ref["vehicle.Y"]))
     print(f"EPS car: dT {dT1:.3g} Nm at 1 ms, {dT2:.3g} Nm at 2 ms (peak {peak:.3g}); dY {dY1:.3g} m")
-    assert dY1 < 0.005 and dT1 < 0.02 * peak
-    assert np.log2(dT2 / dT1) > 1.7
+    assert dY1 < 0.005 and dT1 < 0.01 * peak                # measured 0.26 mm, 0.12 % of the peak
+    assert np.log2(dT2 / dT1) > 1.8                          # measured 1.99
