@@ -1,12 +1,11 @@
 """SteeringSystem FMU: wheel, column, rack, assist and ratio (interpretation D2) around nms_models.steering,
-or with steering_model = "eps" the EPS of nms_models.eps (same ports)."""
+or with steering_model = "eps" the EPS beside it there (same ports)."""
 from fmu_base import ThinSlave
 from pythonfmu import Fmi2Causality, Fmi2Variability, String
 
 from nms_models import parameters
-from nms_models.eps import STEERING_MODELS, EpsSteering, EpsStepper
 from nms_models.lti import MAX_STEP
-from nms_models.steering import SteeringStepper, steering_from_parameters
+from nms_models.steering import STEERING_MODELS, EpsSteering, EpsStepper, SteeringStepper, steering_from_parameters
 
 INPUTS = {
     "T_hand": "hand torque on the steering wheel [N.m]",

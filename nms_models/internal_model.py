@@ -15,7 +15,7 @@ interpretation D8 variants: "full" (arm + steering + vehicle, relative degree 5)
 (steering + vehicle, relative degree 2: the driver ignores his arm), "second_order"
 (K + B s + J s^2 fitted to the full inverse) and "zeroth_order" (its static gain).
 
-With the EPS (eps.py) the plant is nonlinear; the driver's model takes it linearised about the
+With the EPS (steering.py) the plant is nonlinear; the driver's model takes it linearised about the
 centre (`eps_about_centre`): the same linear steering system with the boost curve's slope at
 zero torque as K_assist and the motor's inertia in the rack mass.
 """
@@ -25,10 +25,9 @@ import numpy as np
 from .linalg import balance_scaling
 
 from . import parameters
-from .eps import boost_curve_from_parameters
 from .lti import LinearSystem
 from .nms import arm_system
-from .steering import steering_system
+from .steering import boost_curve_from_parameters, steering_system
 from .vehicle import BicycleVehicle
 
 INTERNAL_MODELS = ("full", "second_order", "zeroth_order", "vehicle_only")

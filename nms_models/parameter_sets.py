@@ -6,7 +6,7 @@ instance, each value with its source. A scenario selects one with [scenario] par
     typical_car  a passenger car whose steering feel lies inside the published ranges of the ISO
                  13674-1 weave (docs/results.md, "Where Table 2 sits"): Table 2's car with a
                  realistic rack-force ratio, steering ratio, rack friction and understeer
-    eps_car      the typical car's chassis with an electric power steering (nms_models/eps.py):
+    eps_car      the typical car's chassis with an electric power steering (nms_models/steering.py):
                  torsion bar, the shipped boost curve scenarios/eps_car_boost.csv, assist motor,
                  Coulomb friction in column and rack instead of the typical car's viscous rack
 """
@@ -66,7 +66,7 @@ PARAMETER_SETS = {
             "steering.tau_assist": "1 ms: the assist torque's lag behind the torsion-bar torque (current control of "
                                    "about 1 kHz and the torque sensor's filter); at 5 ms a boost gain beyond 1 makes "
                                    "the torsion-bar mode (10-20 Hz, wheel against pinion and motor) unstable, the "
-                                   "instability real EPS controllers compensate (tests/nms_models/test_eps.py)",
+                                   "instability real EPS controllers compensate (tests/nms_models/test_steering_eps.py)",
             "steering.T_fric_column": "0.2 Nm of upper-column friction (bearings, seals) felt at the wheel "
                                       "unassisted; presliding angle 0.2 deg",
             "steering.a_presl_column": "see steering.T_fric_column",

@@ -95,7 +95,7 @@ STEERING = {
                    "Table 2", **between(0.1, 1e4)),
     "K_assist": Parameter(0.0, "1", "power assist gain, T_assist = K_assist T_s (0..10 Nm/Nm); with the EPS the "
                           "parametric boost curve's on-centre gain", "interpretation D2", **between(0, 100)),
-    # The EPS (steering_model = "eps", nms_models/eps.py); the linear steering system ignores them.
+    # The EPS (steering_model = "eps", nms_models/steering.py); the linear steering system ignores them.
     "J_motor": Parameter(0.0, "kg.m2", "EPS: assist motor and gear inertia referred to the pinion", "EPS, our model",
                          **between(0, 10)),
     "tau_assist": Parameter(0.001, "s", "EPS: time constant of the assist motor's torque (current loop and "
@@ -115,7 +115,7 @@ STEERING = {
     "x_presl_rack": Parameter(1e-4, "m", "EPS: presliding travel of the rack friction (Dahl: stiffness "
                               "F_fric_rack / x_presl_rack)", "EPS, our model", **between(1e-7, 0.01)),
 }
-# The steering system's String parameters: the model, and the boost curve's CSV (eps.py).
+# The steering system's String parameters: the model, and the boost curve's CSV (steering.py).
 STEERING_CHOICES = {
     "steering_model": ("linear", "steering system: linear (the thesis' eq. 16-20) | eps (torsion bar, boost "
                                  "curve, motor, friction)"),

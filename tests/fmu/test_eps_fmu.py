@@ -1,4 +1,4 @@
-"""The SteeringSystem FMU with steering_model = "eps": the same steps as nms_models.eps, stable at
+"""The SteeringSystem FMU with steering_model = "eps": the same steps as nms_models.steering, stable at
 the 1 ms macro step and at long communication steps, bad boost curves refused; the linear
 default steps exactly as SteeringStepper."""
 import math
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cosim.resources import SCENARIOS
-from nms_models.eps import EpsSteering, EpsStepper
+from nms_models.steering import EpsSteering, EpsStepper
 from nms_models.parameter_sets import PARAMETER_SETS
 from nms_models.steering import SteeringStepper, steering_from_parameters
 

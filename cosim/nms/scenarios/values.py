@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 
 from nms_models.driver import CHOICES, INTERNAL_COPY
-from nms_models.eps import STEERING_MODELS, BoostCurveError, read_boost_table
+from nms_models.steering import STEERING_MODELS, BoostCurveError, read_boost_table
 from nms_models.parameter_sets import PARAMETER_SETS
 from nms_models.parameters import BY_NAME, VEHICLE
 from nms_models.road import NAMED_ROADS, read_csv_points
@@ -136,7 +136,7 @@ def check_road(value: str, base: Path, where: str, fieldname: str) -> str:
 
 
 def check_boost_curve(value: str, base: Path, where: str, fieldname: str) -> str:
-    """The path of a readable boost-curve CSV (relative to base, nms_models/eps.py) made absolute."""
+    """The path of a readable boost-curve CSV (relative to base, nms_models/steering.py) made absolute."""
     path = (base / value).resolve()
     fix = "give the path of a boost-curve CSV relative to the scenario (docs/scenarios.md)"
     if not path.is_file():

@@ -14,8 +14,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from nms_models.driver import driver_from_parameters
-from nms_models.eps import EpsSteering
-from nms_models.steering import steering_from_parameters
+from nms_models.steering import EpsSteering, steering_from_parameters
 from nms_models.vehicle import BicycleVehicle
 
 from ..scenarios import Scenario

@@ -1,6 +1,6 @@
 """The EPS car's weave (docs/steering_feel.md) lands inside the published ranges without a
 viscous rack. (Its friction's rate independence: the closed-form Dahl loops at two frequencies
-in tests/nms_models/test_eps.py; the 0.1 Hz weave_100_slow, 45 s, is in docs/steering_feel.md.)"""
+in tests/nms_models/test_steering_eps.py; the 0.1 Hz weave_100_slow, 45 s, is in docs/steering_feel.md.)"""
 import pytest
 
 from cosim.nms.feel.analyses import PUBLISHED_RANGES

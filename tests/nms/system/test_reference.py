@@ -104,7 +104,7 @@ EPS_FIRST_3_S = ('scenario.parameter_set="eps_car"', "scenario.duration=3.0")
 
 def test_eps_car_converges_to_the_reference_of_the_same_eps_code(run_scenario):
     """The lane change's first 3 s (both lane changes' first half) with the EPS car: the FMU's
-    EPS (nms_models/eps.py, RK4 substeps) against the reference's DOP853 of the same
+    EPS (nms_models/steering.py, RK4 substeps) against the reference's DOP853 of the same
     derivatives; the co-simulation error falls with the square of the macro step."""
     sc = scenario.read("dlc_80")
     scenario.apply_overrides(sc, list(EPS_FIRST_3_S))

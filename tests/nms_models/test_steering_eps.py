@@ -1,4 +1,4 @@
-"""The EPS (nms_models/eps.py) against closed forms: torsion-bar deflection, the boost curve's
+"""The EPS (nms_models/steering.py) against closed forms: torsion-bar deflection, the boost curve's
 interpolation, the Dahl friction's breakaway, hysteresis width and energy per cycle, and the
 EPS reduced to the linear assist."""
 import math
@@ -8,7 +8,7 @@ import pytest
 
 from cosim.resources import SCENARIOS
 from nms_models import parameters
-from nms_models.eps import BoostCurve, BoostCurveError, EpsSteering, EpsStepper, read_boost_table
+from nms_models.steering import BoostCurve, BoostCurveError, EpsSteering, EpsStepper, read_boost_table
 from nms_models.internal_model import eps_about_centre
 from nms_models.parameter_sets import PARAMETER_SETS
 from nms_models.steering import SteeringStepper, steering_from_parameters
