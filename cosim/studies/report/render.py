@@ -5,6 +5,7 @@ import html
 from pathlib import Path
 
 from ..claims import fmt
+from . import eps
 from .figures import FIGURE_RUNS
 
 # A line per model interpretation; the full text with its reasons is docs/interpretations.md.
@@ -45,6 +46,7 @@ def render_markdown(r: dict) -> str:
     lines += ["", "## Figures", ""] + [f"- {t}: `{p.name}`" for t, p in r["figures"].items()] + \
         [f"- `{p.name}`" for p in r["bode"]]
     lines += feel_markdown(r)
+    lines += eps.markdown(r)
     return "\n".join(lines) + "\n"
 
 
@@ -91,7 +93,8 @@ def _v(x):
 SECTIONS = (("interpretations", "Model interpretations"), ("claims", "Claims of chapters 5-7"),
             ("table6", "Table 6 beside the thesis"), ("optima", "Optima (Figs. 31-35, 37, 39, 40)"),
             ("figures", "Figures"),
-            ("coupling", "Coupling error of the figure runs"), ("steering-feel", "Steering feel: the ISO tests (beyond the thesis)"))
+            ("coupling", "Coupling error of the figure runs"), ("steering-feel", "Steering feel: the ISO tests (beyond the thesis)"),
+            ("eps", "Electric power steering (beyond the thesis)"))
 AGREEMENT = {"within": ("#bfb", "within 10 % of the thesis"), "outside": ("#fbb", "more than 10 % off"),
              "missing": ("#ddd", "not comparable (Uncontr. in one of the two)")}
 FIGURE_CAPTIONS = {"fig24_tyres": "Fig. 24: the axle characteristics, linear (60 kN/rad) and Pacejka (Table 3), "
@@ -160,6 +163,7 @@ def render_html(r: dict, out: Path) -> str:
         parts.append(f"<h3>{esc(png.stem)}</h3>" + _figure(png.name, FIGURE_CAPTIONS.get(png.stem, png.stem), 560))
     parts.append(coupling_html(r))
     parts.append(feel_html(r, out))
+    parts.append(eps.html_section(r, out))
     return (f"<!doctype html><html lang=en><meta charset=utf-8><title>NMS driver report</title><style>{STYLE}</style>"
             f"{''.join(parts)}\n")
 
