@@ -18,6 +18,10 @@ from .linalg import expm
 # an FMU alone takes a longer communication step as internal substeps of at most this.
 MAX_STEP = 4e-3
 
+# exact-step matrices per (system, h): RampHoldDiscretisation.matrices
+_STEP_MATRICES: dict = {}
+_STEP_CACHE_SIZE = 256
+
 
 @dataclass
 class LinearSystem:
@@ -66,7 +70,19 @@ class RampHoldDiscretisation:
 
     @staticmethod
     def matrices(system: LinearSystem, h: float):
-        """(Phi, Gamma0, Gamma1) of the exact step over h."""
+        """(Phi, Gamma0, Gamma1) of the exact step over h, from a cache keyed on the system's
+        matrices and h: a master that changes the step returns to a handful of steps, and each
+        matrix exponential costs milliseconds (the same values as computed anew, bit for bit)."""
+        key = (system.A.tobytes(), system.B.tobytes(), system.A.shape, system.B.shape, system.A.dtype.str, h)
+        found = _STEP_MATRICES.get(key)
+        if found is None:
+            if len(_STEP_MATRICES) >= _STEP_CACHE_SIZE:        # a sweep of many parameter sets
+                _STEP_MATRICES.clear()
+            found = _STEP_MATRICES[key] = RampHoldDiscretisation._exact_step(system, h)
+        return found
+
+    @staticmethod
+    def _exact_step(system: LinearSystem, h: float):
         n, m = system.B.shape
         M = np.zeros((n + 2 * m, n + 2 * m))
         M[:n, :n] = system.A
@@ -113,10 +129,15 @@ class DelayLine:
         """The same signal history sampled every h (for a change of the communication step):
         the newest sample is kept, older ones are interpolated from this line's samples."""
         new = DelayLine(self.delay, h, self.initial)
-        oldest = self.size - 2
-        for j in range(new.size):
-            back = min(j * h / self.h, oldest)
-            new.buf[-j % new.size] = self._read(self._tap(back))
+        j = np.arange(new.size)
+        back = np.minimum(j * h / self.h, self.size - 2)      # in this line's samples, newest = 0
+        i = np.floor(back).astype(int)                       # _tap and _read for every j at once:
+        buf = np.asarray(self.buf)                           # an adaptive master changes the step often
+        y_new, y_old = buf[(self.head - i) % self.size], buf[(self.head - i - 1) % self.size]
+        values = y_new + (y_old - y_new) * (back - i)
+        out = np.empty(new.size)
+        out[-j % new.size] = values
+        new.buf = out.tolist()
         return new
 
     @staticmethod
@@ -136,12 +157,6 @@ class DelayLine:
         y_next = buf[(head - j) % size]
         return (y + (buf[(head - i - 1) % size] - y) * frac,
                 y_next + (buf[(head - j - 1) % size] - y_next) * frac_next)
-
-    def _read(self, tap):
-        i, frac = tap
-        buf, head, size = self.buf, self.head, self.size
-        y_new = buf[(head - i) % size]
-        return y_new + (buf[(head - i - 1) % size] - y_new) * frac
 
 
 def smooth_transition(s: float) -> float:

@@ -81,3 +81,36 @@ def test_advance_gives_the_states_and_the_outputs_at_the_step_end_from_one_produ
     rest = disc.advance_in_place(vector)
     assert rest == r[3:] and vector[:3].tolist() == r[:3]
     assert vector[3:].tolist() == np.concatenate([u, du]).tolist()
+
+
+def test_step_matrices_are_cached_per_system_and_step_with_the_values_computed_anew():
+    """A change of step returns to cached matrices (an adaptive master changes it often); the
+    cache is keyed on the matrices' values, so an equal system built anew (a restored FMU
+    state is a deep copy) finds them, and another step or system does not."""
+    A = np.array([[0.0, 1.0], [-400.0, -4.0]])
+    sys = LinearSystem(A, np.array([[0.0], [1.0]]), np.eye(2), np.zeros((2, 1)))
+    first = RampHoldDiscretisation.matrices(sys, 1e-3)
+    copy = LinearSystem(A.copy(), sys.B.copy(), sys.C, sys.D)
+    assert RampHoldDiscretisation.matrices(copy, 1e-3) is first
+    fresh = RampHoldDiscretisation._exact_step(sys, 1e-3)
+    assert all(np.array_equal(a, b) for a, b in zip(first, fresh))
+    assert RampHoldDiscretisation.matrices(sys, 2e-3) is not first
+    stiffer = LinearSystem(A * 2.0, sys.B, sys.C, sys.D)
+    assert not np.array_equal(RampHoldDiscretisation.matrices(stiffer, 1e-3)[0], first[0])
+
+
+@pytest.mark.parametrize("h_new", [0.5e-3, 2e-3, 4e-3])
+def test_a_resampled_delay_line_continues_a_delayed_ramp(h_new):
+    """A change of step resamples the history: a ramp (linear interpolation is exact for it)
+    continues at the new step as if it had been sampled at it, delayed by the same time."""
+    h, tau = 1e-3, 0.0284
+    line = DelayLine(tau, h)
+    for k in range(100):
+        line.push(2.0 * k * h)                     # y(t) = 2 t, t_k = k h
+    line = line.resampled(h_new)
+    t = 99 * h
+    for _ in range(20):
+        t += h_new
+        now, later = line.push(2.0 * t)
+    assert now == pytest.approx(2.0 * (t - tau), rel=1e-12)
+    assert later == pytest.approx(2.0 * (t + h_new - tau), rel=1e-12)
