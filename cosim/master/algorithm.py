@@ -52,7 +52,7 @@ class FixedStepAlgorithm:
                 raise FmuCallFailed(name, "fmi2DoStep", status)
 
 
-def _compile_exchange(system, slaves, manipulators):
+def _compile_exchange(system, slaves, manipulators, predict=None):
     """exchange(t): read every connected output, write every connected or manipulated input.
 
     Generated as straight-line code (one statement per input, the linear transformation folded
@@ -60,6 +60,8 @@ def _compile_exchange(system, slaves, manipulators):
     over link tuples costs twice as much. Every output read is checked finite (one C-level sum
     per FMU): a NaN must stop the run naming the FMU that produced it, not the one it reaches.
     FMU_CALLS maps each line that calls an FMU to (instance, call), for execution.fmu_call_of.
+    predict(t, buffers), where given, replaces the outputs just read (every source's buffer, in
+    order) by the values the inputs are to get (the adaptive master's extrapolation).
     """
     calls = {}
     env = {"FmuCallFailed": FmuCallFailed, "non_finite": non_finite, "INF": _INF, "FMU_CALLS": calls}
@@ -78,6 +80,9 @@ def _compile_exchange(system, slaves, manipulators):
         calls[len(lines) + 1] = (name, "fmi2GetReal")
         lines.append(f"    if (s := get{i}(c{i}, vr{i}, {n}, b{i})) > 1: raise FmuCallFailed('{name}', 'fmi2GetReal', s)")
         lines.append(f"    if not -INF < sum(b{i}) < INF: non_finite('{name}', names{i}, b{i}, t)")
+    if predict is not None:
+        env["predict"] = predict
+        lines.append(f"    predict(t, [{', '.join(f'b{i}' for i in range(len(sources)))}])")
     terms = {}                                     # (slave, fmu input) -> [expression]
     src_index = {s: {v: i for i, v in enumerate(vs)} for s, vs in sources.items()}
     src_buf = {s: f"b{i}" for i, s in enumerate(sources)}

@@ -108,3 +108,49 @@ def test_the_fixed_step_is_unchanged_by_the_adaptive_one(fmus):
     assert result.steps == 100
     closed = sum(0.01 * math.sin(W * k * 0.01) for k in range(100))
     assert series.table()["integrator.x"][-1] == pytest.approx(closed, rel=1e-12, abs=1e-14)
+
+
+class MidpointPrediction:
+    """predict(t, buffers): each output's linear extrapolation from its last two samples to the
+    midpoint of the coming step of h (what cancels the half-step lag of an input held over it)."""
+
+    def __init__(self, h):
+        self.h, self.last = h, None
+
+    def __call__(self, t, buffers):
+        now = [b[j] for b in buffers for j in range(len(b))]
+        previous, self.last = self.last, now
+        if previous is not None:
+            for b in buffers:
+                for j in range(len(b)):
+                    b[j] = now[j] + (now[j] - previous[j]) / 2
+
+
+def integrate_with_prediction(fmus, h, until=2.0):
+    from cosim.master import algorithm as master_algorithm
+    algorithm = FixedStepAlgorithm(h)
+    plain_setup = algorithm.setup
+
+    def setup(system_, slaves, manipulators):
+        plain_setup(system_, slaves, manipulators)
+        algorithm.exchange = master_algorithm._compile_exchange(system_, slaves, manipulators, MidpointPrediction(h))
+    algorithm.setup = setup
+    series = TimeSeries()
+    result = Execution(system(fmus), algorithm, OUTPUT, observers=[series]).run(until=until)
+    assert result.status == "ok", result.message
+    return series.table()["integrator.x"][-1]
+
+
+def test_an_input_prediction_reaches_the_inputs_and_the_midpoint_makes_a_held_input_second_order(fmus):
+    """The exchange's predict hook (benchmarks/input_prediction.py measures it on dlc_80): the
+    Integrator, which holds u over a step, integrates exactly the predicted samples (the closed
+    form from sin alone), and the midpoint turns its first-order left sum into second order."""
+    h, until = 0.01, 1.0                              # sin(W t) rises throughout: the left sum errs by ~h/2
+    y = [math.sin(W * k * h) for k in range(int(round(until / h)))]
+    predicted = [y[0]] + [b + (b - a) / 2 for a, b in zip(y, y[1:])]
+    assert integrate_with_prediction(fmus, h, until) == pytest.approx(sum(h * p for p in predicted), rel=1e-12)
+    exact = (1 - math.cos(W * until)) / W
+    held = [abs(sum(s * math.sin(W * k * s) for k in range(int(round(until / s)))) - exact) for s in (h, h / 2)]
+    midpoint = [abs(integrate_with_prediction(fmus, s, until) - exact) for s in (h, h / 2)]
+    assert 1.8 < held[0] / held[1] < 2.2                 # held: first order
+    assert 3.5 < midpoint[0] / midpoint[1] < 4.5         # predicted at the midpoint: second order
