@@ -10,6 +10,11 @@ about 1/16 of the 1 ms run's). CPU time is the process time of the execution (se
 one run each, in this process: the FMUs' first discretisation counts once per run). Writes
 work_precision.json and work_precision.png (error against CPU time, and against macro steps)
 into --out (default benchmarks/out, not committed).
+
+libcosim's ECCO (benchmarks/ecco_run.py, through libcosimpy, if installed) runs the SSP of
+`cosim export` of each scenario that can be exported, at ECCO_TOLERANCES (absolute, on the
+energy residual of a step on the hand bond, J); its steps end off the output points, so its
+series is interpolated linearly onto them (CPU time: the simulation loop in its own process).
 """
 from __future__ import annotations
 
@@ -24,6 +29,7 @@ ROOT = HERE.parent
 FIXED_STEPS = (0.5e-3, 1e-3, 2e-3, 4e-3)
 TOLERANCES = (1e-3, 3e-3, 1e-2)
 TRUTH_STEP = 0.25e-3
+ECCO_TOLERANCES = (1e-7, 1e-6)
 COLUMNS = ("vehicle.Y", "driver.T_hand")
 
 
@@ -65,7 +71,46 @@ def measure(name, fmu_dir) -> dict:
         rows.append({"run": f"adaptive {tol:g}", "macro_steps": steps, "cpu_s": round(cpu, 3), **errors(table, truth),
                      "rejected": describe["rejected"], "state_save_restore_s": describe["state_save_restore_seconds"]})
         print(name, rows[-1], flush=True)
+    rows += ecco_rows(name, fmu_dir, truth)
     return {"truth": f"fixed {TRUTH_STEP * 1e3:g} ms", "rows": rows}
+
+
+def ecco_rows(name, fmu_dir, truth) -> list:
+    """libcosim's ECCO on the exported SSP, or [] (and why, on stdout) where it cannot run."""
+    import importlib.util
+    import subprocess
+    import tempfile
+    import numpy as np
+    from cosim import cli
+    from cosim.master import UserError
+    if importlib.util.find_spec("libcosimpy") is None:
+        print(f"{name}: ECCO not run: libcosimpy is not installed (pip install libcosimpy)")
+        return []
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        ssp = Path(tmp) / f"{name}.ssp"
+        try:
+            code = cli.main(["export", name, "--ssp", str(ssp), "--fmus", str(fmu_dir)])
+        except (UserError, SystemExit):
+            code = 2
+        if code != 0:
+            print(f"{name}: ECCO not run: the scenario cannot be exported to SSP")
+            return []
+        from cosim.nms import scenarios
+        duration = scenarios.Scenario.load(name, []).experiment.duration
+        for tol in ECCO_TOLERANCES:
+            proc = subprocess.run([sys.executable, str(HERE / "ecco_run.py"), str(ssp), str(duration), str(tol)],
+                                  capture_output=True, text=True, cwd=tmp)
+            if proc.returncode != 0:
+                print(f"{name}: ECCO {tol:g} failed: {proc.stderr.strip().splitlines()[-1:]}")
+                continue
+            run = json.loads(proc.stdout.strip().splitlines()[-1])
+            t = np.asarray(truth["time"])             # both start from the same initial state at t = 0
+            errs = {c: float(np.max(np.abs(np.interp(t, [0.0] + run["time"], [truth[c][0]] + run[c]) - np.asarray(truth[c]))))
+                    for c in COLUMNS}
+            rows.append({"run": f"ECCO {tol:g} J", "macro_steps": run["macro_steps"], "cpu_s": round(run["cpu_s"], 3), **errs})
+            print(name, rows[-1], flush=True)
+    return rows
 
 
 def plot(results: dict, path: Path):
@@ -74,8 +119,10 @@ def plot(results: dict, path: Path):
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(len(results), 2, figsize=(10, 4 * len(results)), squeeze=False)
     for (name, res), (ax_cpu, ax_steps) in zip(results.items(), axes):
-        for kind, marker in (("fixed", "o-"), ("adaptive", "s--")):
+        for kind, marker in (("fixed", "o-"), ("adaptive", "s--"), ("ECCO", "^:")):
             rows = [r for r in res["rows"] if r["run"].startswith(kind)]
+            if not rows:
+                continue
             for ax, x in ((ax_cpu, "cpu_s"), (ax_steps, "macro_steps")):
                 ax.loglog([r[x] for r in rows], [r["vehicle.Y"] * 1e3 for r in rows], marker, label=kind)
                 for r in rows:
