@@ -5,6 +5,7 @@ lateral offset of the road from a point and the road heading there (thesis Fig. 
 """
 from __future__ import annotations
 
+import copy
 import functools
 import math
 
@@ -34,6 +35,14 @@ class Road:
         self.seg_L2 = [dx * dx + dy * dy for dx, dy in zip(self.seg_x, self.seg_y)]
         self.seg_L = [math.sqrt(L2) for L2 in self.seg_L2]
         self._hint = 0
+
+    def __deepcopy__(self, memo):
+        """The geometry is never changed after __init__: a copy (an FMU state) shares it and has
+        its own search hint, the one thing errors() changes (3.1 ms of a driver state's 3.4 ms
+        were the geometry's lists)."""
+        twin = copy.copy(self)
+        memo[id(self)] = twin
+        return twin
 
     def y_at(self, X):
         """Centre-line Y at global X (roads that are functions of X, for costs and plots)."""

@@ -93,3 +93,16 @@ def test_the_iso_centre_line_is_computed_once_per_geometry_and_each_road_searche
     assert a._hint > 0 and b._hint == 0
     wider, _ = iso3888_1(2.0, 20.0)
     assert wider.y_array.max() == pytest.approx(3.5 + 0.05 * 2.0) and a.y_array.max() == pytest.approx(3.5 + 0.05 * 1.85)
+
+
+def test_a_copied_road_shares_its_geometry_and_searches_from_its_own_hint():
+    """An FMU state deep-copies the driver: the road's geometry is shared (never changed after
+    it is made), its search hint is the copy's own, and both answer the same."""
+    import copy
+    road, _ = iso3888_1()
+    road.errors(60.0, 1.0, 0.0)                        # moves the hint along the road
+    twin = copy.deepcopy({"road": road})["road"]
+    assert twin is not road and twin.seg_x is road.seg_x and twin._hint == road._hint
+    far = twin.errors(120.0, 2.0, 0.05)
+    assert twin._hint != road._hint
+    assert road.errors(120.0, 2.0, 0.05) == far
