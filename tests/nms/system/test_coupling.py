@@ -70,3 +70,23 @@ def test_the_estimate_holds_for_a_swapped_vehicle_fmu(fmu_dir, tmp_path):
     toml = tmp_path / "c_vehicle.toml"
     toml.write_text(mapping_text(fmu.name))
     check(table(fmu_dir, tmp_path, vehicle_file=str(toml)), "C vehicle")
+
+
+@pytest.mark.xfail(strict=True, reason="not met: measured 9003 macro steps for 3.28 mm; the coupling of our FMUs "
+                   "(their own linear extrapolation of the inputs) is second order and no step allocation or input "
+                   "sample the master gives reaches it (docs/numerics.md, the error-controlled master)")
+def test_the_adaptive_master_at_1e_3_beats_fixed_1_ms_on_dlc_80(fmu_dir, tmp_path):
+    """Issue 23's target: at --tolerance 1e-3 at least as accurate on vehicle.Y as fixed 1 ms
+    (against a 0.25 ms run) in at most 60 % of its macro steps."""
+    fine = run_data(scenario.Scenario.load("dlc_80", [], step=0.25e-3, output_interval=1e-3), fmu_dir,
+                    tmp_path / "fine", None)[1]
+    fixed_summary, fixed = run_data(scenario.Scenario.load("dlc_80", []), fmu_dir, tmp_path / "fixed", None)
+    adaptive_summary, adaptive = run_data(scenario.Scenario.load("dlc_80", []), fmu_dir, tmp_path / "adaptive", None,
+                                          tolerance=1e-3)
+    fixed_steps = fixed_summary.record["numerics"]["macro_steps"]
+    adaptive_steps = adaptive_summary.record["numerics"]["macro_steps"]
+    fixed_error, adaptive_error = (measured(d, fine, 1e-3)["vehicle.Y"] for d in (fixed, adaptive))
+    print(f"adaptive 1e-3: {adaptive_steps} macro steps, {adaptive_error * 1e3:.3g} mm; "
+          f"fixed 1 ms: {fixed_steps}, {fixed_error * 1e3:.3g} mm")
+    assert adaptive_steps <= 0.6 * fixed_steps
+    assert adaptive_error <= fixed_error
