@@ -139,13 +139,13 @@ class AdaptiveStepAlgorithm:
     anew whenever the step changes). The execution counts time in ticks of the smallest step.
 
     Controller (a PI controller on the log step, quantised to the rungs, flipped between two
-    rungs: 1167 step changes in dlc_80, and each change costs an FMU that discretises anew
-    10-25 ms here; this one changed 885 times in the same case): halve the next step when err > SHRINK,
+    rungs: 1167 step changes in dlc_80, and each change costs our driver FMU ~1 ms, 10 ms before
+    its discretisations were cached; this one changed 885 times in the same case): halve the next step when err > SHRINK,
     double it (one rung, where it ends on its own multiple) after GROW_AFTER accepted steps in
     a row whose error at twice the step, 4 err, stays below GROW. A step with err > 1 is rolled
     back through the FMUs' state (fmi2GetFMUstate / fmi2SetFMUstate, in memory) and taken again
     at half the step, down to min_step. The state is saved only before a step whose error,
-    predicted from the last, exceeds RISK (a save of our driver FMU costs ~3.5 ms, ~40 macro
+    predicted from the last, exceeds RISK (a save of our driver FMU costs ~1 ms, ~10 macro
     steps). Where an FMU cannot get and set its state, a step above the tolerance is kept and
     the next one halved (rollback is off, and `notice` says so).
     """
@@ -211,7 +211,7 @@ class AdaptiveStepAlgorithm:
             self._y1 = self._reader()
         self.ticks = min(self.ticks, execution.k_end - k)
         # the state is saved only before a step whose error, predicted from the last one (err ~ H^2),
-        # may exceed the tolerance: a save of our driver FMU costs as much as ~40 macro steps
+        # may exceed the tolerance: a save of our driver FMU costs as much as ~10 macro steps
         risky = self._err_prev * (self.ticks * self.h / (self._h_prev or self.h)) ** 2 > self.RISK
         saved = self._save() if self.rollback and risky else None
         try:
