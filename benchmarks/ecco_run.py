@@ -11,10 +11,9 @@ The power bond is the hand on the wheel (driver: output T_hand, input sw_rate; s
 output sw_rate, input T_hand), the one bond whose two sides are an effort and a flow. The rack
 bond is not one in libcosim's sense (the steering gives the vehicle an angle, not a rate).
 ABS_TOLERANCE is ECCO's absolute tolerance on the energy residual of a step [J]. Its relative
-tolerance (default 0) scales with the largest residual itself, not with the energy transmitted
-(libcosim's ecco_algorithm.cpp: energy_level = max residual x dt), so any value of it well above
-abs / residual makes the error ~ 1 / rel and holds the step at its minimum. Step 1 ms to
-start, 0.1 to 4 ms (the largest stable step). Prints one JSON line: the time and vehicle.Y, driver.T_hand after
+tolerance (default 0) is relative to the largest residual itself, not to the energy transmitted
+(libcosim's ecco_algorithm.cpp: energy_level = max residual x dt): it only caps the error
+measure at 1 / rel. Step 1 ms to start, 0.1 to 4 ms (the largest stable step). Prints one JSON line: the time and vehicle.Y, driver.T_hand after
 every macro step, the macro steps and the CPU time of the simulation.
 """
 from __future__ import annotations
@@ -47,8 +46,8 @@ def main(argv=None):
     log_output_level(CosimLogLevel.ERROR)
     model = read_ssp(args.ssp)
     max_step = model.experiment.max_stable_step or 4e-3
-    # libcosimpy's default change rates (0.01 to 0.2) only ever shrink the step: those of libcosim's
-    # own ECCO example (quarter truck) instead
+    # libcosimpy's default change rates (0.01 to 0.2) only ever shrink the step: here it may shrink
+    # fivefold or grow by half per step
     params = EccoParams(step_size=1e-3, min_step_size=1e-4, max_step_size=max_step, min_change_rate=0.2, max_change_rate=1.5,
                         abs_tolerance=args.abs_tolerance, rel_tolerance=args.rel_tolerance)
     algorithm = CosimAlgorithm.create_ecco_algorithm(params)
