@@ -52,7 +52,7 @@ class FixedStepAlgorithm:
                 raise FmuCallFailed(name, "fmi2DoStep", status)
 
 
-def _compile_exchange(system, slaves, manipulators):
+def _compile_exchange(system, slaves, manipulators, predict=None):
     """exchange(t): read every connected output, write every connected or manipulated input.
 
     Generated as straight-line code (one statement per input, the linear transformation folded
@@ -60,6 +60,8 @@ def _compile_exchange(system, slaves, manipulators):
     over link tuples costs twice as much. Every output read is checked finite (one C-level sum
     per FMU): a NaN must stop the run naming the FMU that produced it, not the one it reaches.
     FMU_CALLS maps each line that calls an FMU to (instance, call), for execution.fmu_call_of.
+    predict(t, buffers), where given, replaces the outputs just read (every source's buffer, in
+    order) by the values the inputs are to get (the adaptive master's extrapolation).
     """
     calls = {}
     env = {"FmuCallFailed": FmuCallFailed, "non_finite": non_finite, "INF": _INF, "FMU_CALLS": calls}
@@ -78,6 +80,9 @@ def _compile_exchange(system, slaves, manipulators):
         calls[len(lines) + 1] = (name, "fmi2GetReal")
         lines.append(f"    if (s := get{i}(c{i}, vr{i}, {n}, b{i})) > 1: raise FmuCallFailed('{name}', 'fmi2GetReal', s)")
         lines.append(f"    if not -INF < sum(b{i}) < INF: non_finite('{name}', names{i}, b{i}, t)")
+    if predict is not None:
+        env["predict"] = predict
+        lines.append(f"    predict(t, [{', '.join(f'b{i}' for i in range(len(sources)))}])")
     terms = {}                                     # (slave, fmu input) -> [expression]
     src_index = {s: {v: i for i, v in enumerate(vs)} for s, vs in sources.items()}
     src_buf = {s: f"b{i}" for i, s in enumerate(sources)}
@@ -134,13 +139,13 @@ class AdaptiveStepAlgorithm:
     anew whenever the step changes). The execution counts time in ticks of the smallest step.
 
     Controller (a PI controller on the log step, quantised to the rungs, flipped between two
-    rungs: 1167 step changes in dlc_80, and each change costs an FMU that discretises anew
-    10-25 ms here; this one changed 885 times in the same case): halve the next step when err > SHRINK,
+    rungs: 1167 step changes in dlc_80, and each change costs our driver FMU ~1 ms, 10 ms before
+    its discretisations were cached; this one changed 885 times in the same case): halve the next step when err > SHRINK,
     double it (one rung, where it ends on its own multiple) after GROW_AFTER accepted steps in
     a row whose error at twice the step, 4 err, stays below GROW. A step with err > 1 is rolled
     back through the FMUs' state (fmi2GetFMUstate / fmi2SetFMUstate, in memory) and taken again
     at half the step, down to min_step. The state is saved only before a step whose error,
-    predicted from the last, exceeds RISK (a save of our driver FMU costs ~3.5 ms, ~40 macro
+    predicted from the last, exceeds RISK (a save of our driver FMU costs ~1 ms, ~10 macro
     steps). Where an FMU cannot get and set its state, a step above the tolerance is kept and
     the next one halved (rollback is off, and `notice` says so).
     """
@@ -206,7 +211,7 @@ class AdaptiveStepAlgorithm:
             self._y1 = self._reader()
         self.ticks = min(self.ticks, execution.k_end - k)
         # the state is saved only before a step whose error, predicted from the last one (err ~ H^2),
-        # may exceed the tolerance: a save of our driver FMU costs as much as ~40 macro steps
+        # may exceed the tolerance: a save of our driver FMU costs as much as ~10 macro steps
         risky = self._err_prev * (self.ticks * self.h / (self._h_prev or self.h)) ** 2 > self.RISK
         saved = self._save() if self.rollback and risky else None
         try:
