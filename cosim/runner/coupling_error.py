@@ -29,6 +29,8 @@ ORDER_RANGE = (0.5, 4.0)       # a measured order outside it is not in the asymp
 # error is 7.7 mm of Y and 3.5 % of the hand torque's peak.
 DEFECT_WARN = 1e-3             # interface defect per macro step, of the signal's peak
 ENERGY_WARN = 1e-3             # energy residual, of the energy through the bond
+ENERGY_FLOOR = 1e-3            # [J] and above this: a smaller residual is no error a car shows (a
+                               # short or straight run's relative residual is of nearly nothing)
 
 
 def companion_steps(h: float, interval: float, max_step: float) -> tuple[float, ...]:
@@ -110,10 +112,11 @@ def indicator(table: dict, step: float, connections, bonds=()) -> dict:
         df = defect(flow)[1] if is_rate else np.gradient(defect(flow)[1], t)
         residual = np.abs((e - de) * f - e * (f - df))          # e_used f - e f_used
         exchanged = float(np.trapezoid(np.abs(e * f), t))
-        fraction = float(np.trapezoid(residual, t)) / exchanged if exchanged > 0 else 0.0
+        lost = float(np.trapezoid(residual, t))
+        fraction = lost / exchanged if exchanged > 0 else 0.0
         out["energy_residual"][f"{effort} x {flow}"] = fraction
-        if fraction > ENERGY_WARN:
+        if fraction > ENERGY_WARN and lost > ENERGY_FLOOR:
             out["warnings"].append(f"coupling: the energy residual on the bond {effort} x {flow} is {fraction:.1%} "
-                                   f"of the energy through it (above {ENERGY_WARN:.0%}): check with --error-estimate "
+                                   f"of the energy through it (above {ENERGY_WARN:.1%}): check with --error-estimate "
                                    "or a smaller --step")
     return out

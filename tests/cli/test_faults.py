@@ -24,7 +24,7 @@ import pytest
 from cosim import cli
 from cosim.nms.vehicles import identify
 from cosim.master.model_description import file_digest
-from cosim.nms.system.run import RUN_FILES
+from cosim.nms.system.run import RUN_FILES, UNITS_FILE
 from cosim.nms.vehicles.mapping import load_vehicle_swap
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -138,7 +138,7 @@ def _check_partial_outputs(out: Path, earlier: set[str], last_time_below: float)
     """The folder holds the faulty run's partial results and nothing stale of the earlier run."""
     assert (out / "results.csv").is_file() and (out / "summary.json").is_file()
     new = _files(out)
-    stale = sorted(earlier & new - {"results.csv", "summary.json"})
+    stale = sorted(earlier & new - {"results.csv", UNITS_FILE, "summary.json"})   # the faulty run writes these
     assert not stale, f"files of the earlier run left beside the partial results: {stale}"
     assert not (out / "path.png").exists(), "stale path.png of the earlier run (with plots) is still there"
     assert new <= set(RUN_FILES), new
@@ -152,6 +152,7 @@ def _check_partial_outputs(out: Path, earlier: set[str], last_time_below: float)
 
     header, rows = _results(out / "results.csv")
     assert header[0] == "time"
+    assert list(json.loads((out / UNITS_FILE).read_text())) == header    # the partial run's columns, not the earlier's
     assert rows, "results.csv has no sample"
     for i, row in enumerate(rows, start=2):
         assert len(row) == len(header), f"results.csv line {i}: {len(row)} cells, header {len(header)}"

@@ -97,7 +97,8 @@ def test_the_wheel_lists_builds_and_runs_from_any_folder(installed):
 
     build = cosim("build")
     assert build.returncode == 0, build.stderr
-    assert sorted(Path(p).name for p in build.stdout.split()) == ["DriverNMS.fmu", "SteeringSystem.fmu", "VehicleBicycle.fmu"]
+    assert sorted(Path(p).name for p in build.stdout.split()) == ["DriverNMS.fmu", "SignalSource.fmu", "SteeringSystem.fmu",
+                                                                           "VehicleBicycle.fmu"]
     assert all(Path(p).parent == fmu_dir for p in build.stdout.split())
 
     # the same FMUs as from the clone: same bundle (source hash), same resources and model description

@@ -31,4 +31,6 @@ def test_the_report_section_puts_the_eps_weaves_beside_the_published_ranges():
     assert "| EPS car, 0.2 Hz | 14.2 | 1.41 |" in "\n".join(lines)
     assert any(line.startswith("| published | 7-33 | 1-1.6 |") for line in lines)
     assert any("| dlc_80 | EPS car |" in line and "| 2.91 |" in line for line in lines)
-    assert eps.markdown({}) == [] and eps.html_section({}, None) == ""
+    assert eps.markdown({}) == []
+    assert eps.html_section({}, None) == ("<h2 id='eps'>Electric power steering (beyond the thesis)</h2>"   # its anchor
+                                          "<p>Not computed in this report.</p>")                          # always there

@@ -9,4 +9,5 @@ def test_the_indicator_of_each_figure_run_is_a_row():
     page = coupling_html({"coupling": {"dlc_80": found, "broken": None}})
     assert "<td>dlc_80</td><td>driver.T_hand -&gt; steering.T_hand</td><td>9.8e-05</td>" in page
     assert "driver.T_hand x steering.sw_rate 8.0e-05" in page and "broken" not in page
-    assert coupling_html({"coupling": {}}) == "" and coupling_html({}) == ""
+    empty = "<h2 id='coupling'>Coupling error of the figure runs</h2><p>No figure run recorded the coupling indicator.</p>"
+    assert coupling_html({"coupling": {}}) == empty and coupling_html({}) == empty     # the contents' anchor stays

@@ -38,7 +38,10 @@ class CouplingCheck:
             step = algorithm.h
         connections = [(f"{c.source[0]}.{c.source[1]}", f"{c.target[0]}.{c.target[1]}") for c in ex.system.connections]
         if step is not None:
-            summary.record["coupling_indicator"] = coupling_error.indicator(data, step, connections, BONDS)
+            found = coupling_error.indicator(data, step, connections, BONDS)
+            if not summary.ok:          # a run that failed says why; a warning would bury that line
+                found["warnings"] = []
+            summary.record["coupling_indicator"] = found
         if self.error_estimate:
             if step is None:
                 summary.record["coupling_error"] = {"method": "not estimated: --error-estimate is for the fixed step"}

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from lxml import etree
 
+from cosim import resources
 from cosim.cli import main
 from cosim.master import TimeSeries
 from cosim.master.ssp import read_ssp
@@ -151,7 +152,7 @@ def test_every_scenario_of_cosim_list_exports_its_inputs_as_sources(fmu_dir, tmp
     """All of cosim list (the calibration runs stubbed: the test above runs one), each SSD valid."""
     monkeypatch.setattr("cosim.nms.system.ssp_export.calibrate", lambda sc, i, fmu_dir: {"input": i})
     names = [name for name, _, _ in scenario.list_scenarios()[0]]
-    assert len(names) == 30
+    assert sorted(names) == sorted(path.stem for path in resources.SCENARIOS.glob("*.toml"))   # every one shipped
     for name in names:
         sc = load(name)
         assert main(["export", name, "--ssp", str(tmp_path / f"{name}.ssp"), "--fmus", str(fmu_dir)]) == 0
