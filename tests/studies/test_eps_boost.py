@@ -1,7 +1,7 @@
 """The EPS boost-curve optimisation file and the report's EPS section."""
 from cosim import resources
 from cosim.nms.scenarios import Scenario
-from cosim.runner.summary import Status
+from cosim.runner.summary import RunSummary, Status
 from cosim.studies import optimize
 from cosim.studies.report import eps
 
@@ -18,19 +18,18 @@ def test_the_boost_curve_optimisation_makes_valid_runs_at_both_ends_of_its_bound
                 assert steering[par["target"].split(".")[1]] == value
 
 
-class Summary(dict):
-    status = Status.OK
-
-
 def test_the_report_section_puts_the_eps_weaves_beside_the_published_ranges():
-    weave = Summary(metrics={"torque_gradient_at_0g_Nm_per_g": 14.2, "torque_at_0g_Nm": 1.41})
+    # the two shapes the batch returns: a RunSummary (run_into, the weaves) and a cached result (run)
+    weave = RunSummary(status=Status.OK, metrics={"torque_gradient_at_0g_Nm_per_g": 14.2, "torque_at_0g_Nm": 1.41})
     section = {"weaves": {"weave_100-eps_car": ("EPS car, 0.2 Hz", weave)},
-               "manoeuvres": [("dlc_80", "EPS car", Summary(metrics={"TOT": 2.91}))],
+               "manoeuvres": [("dlc_80", "EPS car", {"status": "ok", "metrics": {"TOT": 2.91}}),
+                              ("dlc_80", "typical car", {"status": "uncontrollable", "metrics": {"TOT": 9.0}})],
                "optima": [{"parameter": "K_assist", "optimum": 0.5}]}
     lines = eps.markdown({"eps": section})
     assert "| EPS car, 0.2 Hz | 14.2 | 1.41 |" in "\n".join(lines)
     assert any(line.startswith("| published | 7-33 | 1-1.6 |") for line in lines)
     assert any("| dlc_80 | EPS car |" in line and "| 2.91 |" in line for line in lines)
+    assert any(line.startswith("| dlc_80 | typical car |") and "| 9 |" not in line for line in lines)   # not ok: no costs
     assert eps.markdown({}) == []
     assert eps.html_section({}, None) == ("<h2 id='eps'>Electric power steering (beyond the thesis)</h2>"   # its anchor
                                           "<p>Not computed in this report.</p>")                          # always there

@@ -57,7 +57,9 @@ def _n(x):
 
 
 def _metrics(summary) -> dict:
-    return summary["metrics"] if summary.status is Status.OK else {}
+    """The metrics of a run that is ok: a RunSummary (Batch.run_into) or a cached result, a plain
+    dict with the status as its string (Batch.run); Status is a str-Enum, so both compare."""
+    return summary["metrics"] if summary["status"] == Status.OK else {}
 
 
 def weave_rows(section: dict) -> list[tuple]:
