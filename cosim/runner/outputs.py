@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import errno
 import fcntl
+import hashlib
 import json
 import math
 import os
@@ -41,6 +42,12 @@ def strict(obj):
 
 def dumps(obj, **kw) -> str:
     return json.dumps(strict(obj), allow_nan=False, **kw)
+
+
+def json_digest(obj) -> str:
+    """The sha256 of obj as strict JSON with sorted keys: the same after a round trip through a
+    file (a cache entry's check that it holds what was written)."""
+    return hashlib.sha256(dumps(obj, sort_keys=True).encode()).hexdigest()
 
 
 def write_json(path: Path, obj, indent: int | None = 1):

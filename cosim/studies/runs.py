@@ -22,7 +22,6 @@ import functools
 import hashlib
 import json
 import os
-import shutil
 import threading
 import time
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -40,8 +39,8 @@ from ..nms.results import metrics
 from ..nms.system import build, run, wiring
 from ..nms.vehicles.mapping import load_vehicle_swap
 from ..nms.vehicles.swapped import swapped_vehicle
-from ..runner.outputs import dumps, usable_folder
 from ..runner.summary import RunSummary, Status
+from .cache import CACHEABLE, RunCache
 
 DEFAULT_CACHE = resources.default_cache_dir()      # .cache/runs of a clone (cosim/resources.py)
 CODE = (resources.PACKAGE / "master", resources.PACKAGE / "runner", resources.PACKAGE / "nms",
@@ -177,9 +176,6 @@ class _QuietSpawn(SpawnContext):
     Process = _QuietSpawnProcess
 
 
-CACHEABLE = (Status.OK, Status.UNCONTROLLABLE, Status.FAILED)   # what the simulation decided; never interrupted
-
-
 def _worker_start(parent: int):
     """Initialiser of a worker process: SIGINT is the parent's to handle, and the worker ends
     itself once its parent is gone (reparented: SIGKILL of the parent leaves no orphan)."""
@@ -221,55 +217,6 @@ def vehicle_record(vehicle: str | None) -> dict:
         return {}
     swap = load_vehicle_swap(vehicle)
     return {"vehicle": {"file": str(swap.path), "fmu": str(swap.instance.fmu), "sha256": file_digest(swap.instance.fmu)}}
-
-
-class RunCache:
-    """One JSON file per run result, named by its key, with the sha256 of the result it holds:
-    an entry that is not exactly what put() wrote (truncated, edited, another file's bytes, the
-    metrics lost) is a miss and is computed again."""
-
-    def __init__(self, directory: Path, where: str = "--cache"):
-        self.dir = usable_folder(directory, where, "cache folder")
-        self.identified = self.dir / "identified"     # swapped vehicles' identifications (vehicles/identify.py)
-
-    def get(self, key: str) -> dict | None:
-        """The cached result, or None when absent, unreadable or not of a result's shape."""
-        path = self.dir / f"{key}.json"
-        try:
-            if not path.is_file():             # absent, or a folder or a FIFO (which would block) in its place
-                return None
-            hit = json.loads(path.read_text())
-        except (OSError, ValueError):
-            return None
-        if not isinstance(hit, dict) or hit.pop("sha256", None) != _digest(hit):
-            return None
-        ok = hit.get("status") in CACHEABLE and isinstance(hit.get("metrics"), dict) \
-            and isinstance(hit.get("message", ""), str)
-        return hit if ok else None
-
-    def put(self, key: str, result: dict) -> bool:
-        """Store a result the simulation decided; False (and nothing stored) for any other, or
-        when the cache cannot be written (the result itself stays valid)."""
-        if result.get("status") not in CACHEABLE:
-            return False
-        if interrupt.STATE.pending == interrupt.TIMEOUT:      # a run --timeout cut decided nothing
-            return False
-        path = self.dir / f"{key}.json"
-        tmp = self.dir / f".{key}.{os.getpid()}.{threading.get_ident()}.tmp"
-        try:
-            if path.is_dir():                     # not ours to keep: an entry has this name
-                shutil.rmtree(path)
-            tmp.write_text(dumps({**result, "sha256": _digest(result)}))
-            os.replace(tmp, path)
-        except OSError:
-            tmp.unlink(missing_ok=True)
-            return False
-        return True
-
-
-def _digest(result: dict) -> str:
-    """The sha256 of a result as its JSON text (sorted keys): the same after a round trip."""
-    return hashlib.sha256(dumps(result, sort_keys=True).encode()).hexdigest()
 
 
 class Batch:

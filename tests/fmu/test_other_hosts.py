@@ -37,18 +37,22 @@ def host(tmp_path_factory):
     return exe
 
 
-@pytest.fixture(scope="module")
-def fmu_args(fmu_dir, tmp_path_factory):
-    """model -> the host's six arguments for it (the FMU extracted, as a C tool would)."""
-    root = tmp_path_factory.mktemp("extracted")
+def extracted(folder, root) -> dict:
+    """model -> the host's six arguments for it (the FMU of folder extracted below root, as a C
+    tool would)."""
     args = {}
     for model, (out, inp, amplitude) in PROBES.items():
-        path = fmu_dir / f"{model}.fmu"
+        path = folder / f"{model}.fmu"
         md = fmpy.read_model_description(str(path))
         vr = {v.name: v.valueReference for v in md.modelVariables}
         unzipped = fmpy.extract(str(path), unzipdir=str(root / model))
         args[model] = [str(unzipped), model, md.guid, str(vr[out]), str(vr[inp]), str(amplitude)]
     return args
+
+
+@pytest.fixture(scope="module")
+def fmu_args(fmu_dir, tmp_path_factory):
+    return extracted(fmu_dir, tmp_path_factory.mktemp("extracted"))
 
 
 def run_host(host, mode, models, fmu_args, cwd):

@@ -10,7 +10,6 @@ import sys
 import zipfile
 from pathlib import Path
 
-import fmpy
 import numpy as np
 import pytest
 
@@ -22,7 +21,7 @@ from cosim.nms.system.ssp_export import export
 from cosim.nms.system.wiring import MODEL_OF, SIGNAL_SOURCE
 from cosim.runner import ssp_run
 
-from tests.fmu.test_other_hosts import HOST_SOURCE, MODELS, PROBES, STEPS, printed
+from tests.fmu.test_other_hosts import HOST_SOURCE, MODELS, STEPS, extracted, printed
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(sys.platform != "linux" or shutil.which("gcc") is None,
                                                    reason="the loader is built on Linux with gcc")]
@@ -35,17 +34,6 @@ def standalone_dir(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("standalone")
     build_fmus.build(out, standalone=True)
     return out
-
-
-def extracted(folder: Path, root: Path) -> dict:
-    """model -> the C host's six arguments for it (as tests/fmu/test_other_hosts.py)."""
-    args = {}
-    for model, (out, inp, amplitude) in PROBES.items():
-        md = fmpy.read_model_description(str(folder / f"{model}.fmu"))
-        vr = {v.name: v.valueReference for v in md.modelVariables}
-        unzipped = fmpy.extract(str(folder / f"{model}.fmu"), unzipdir=str(root / model))
-        args[model] = [str(unzipped), model, md.guid, str(vr[out]), str(vr[inp]), str(amplitude)]
-    return args
 
 
 @pytest.fixture(scope="module")

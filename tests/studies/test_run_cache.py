@@ -8,7 +8,8 @@ import pytest
 
 from cosim.studies import runs
 from cosim.master import Slave
-from cosim.studies.runs import Batch, RunCache, RunSpec, run_one
+from cosim.studies.cache import RunCache
+from cosim.studies.runs import Batch, RunSpec, run_one
 
 ROAD = "x,y\n0,0\n50,0\n100,0.5\n150,1.0\n300,1.0\n"
 SCENARIO = """[scenario]

@@ -44,7 +44,7 @@ from ... import interrupt, resources
 from ...master import FixedStepAlgorithm, Manipulator, StopRun, SystemStructure, TimeSeries, UserError
 from ...master.model_description import ModelDescription, file_digest
 from ...master.observers import Observer
-from ...runner.outputs import dumps, write_json, write_text
+from ...runner.outputs import json_digest, write_json, write_text
 from ...runner.stopping import interruptible
 from ...runner.summary import Status
 from .mapping import BELIEFS, BICYCLE, VehicleSwap, load_vehicle_swap
@@ -87,13 +87,9 @@ def _store(path: Path, result: dict):
     (truncated, edited, another file's bytes) is a miss and identified anew."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        write_json(path, {**result, "sha256": _digest(result)})
+        write_json(path, {**result, "sha256": json_digest(result)})
     except OSError:
         pass                                     # an unwritable cache costs time, not results
-
-
-def _digest(result: dict) -> str:
-    return hashlib.sha256(dumps(result, sort_keys=True).encode()).hexdigest()
 
 
 def equivalent_bicycle(swap: VehicleSwap, fmu_sha256: str, use_cache: bool = True, cache: Path | None = None,
@@ -104,7 +100,7 @@ def equivalent_bicycle(swap: VehicleSwap, fmu_sha256: str, use_cache: bool = Tru
     if use_cache and path.is_file():
         try:
             hit = json.loads(path.read_text())
-            if isinstance(hit, dict) and hit.pop("sha256", None) == _digest(hit) \
+            if isinstance(hit, dict) and hit.pop("sha256", None) == json_digest(hit) \
                     and hit.get("key") == swap.key(fmu_sha256) and set(hit.get("driver", {})) == set(BELIEFS):
                 return {**hit, "source": f"identified (cache {path.name})"}
         except (OSError, ValueError):
