@@ -260,7 +260,8 @@ def _build(out: Path, loader: bool, standalone: bool) -> list[Path]:
         (stage / "fmu_base.py").write_text(base)
         for model, wrapper in WRAPPERS.items():
             text = (SRC / wrapper).read_text()
-            text = text.replace("from fmu_base import", f"from {package}.fmu_base import")
+            text = text.replace("from fmu_base import", SHARED_PACKAGE.format(package=package)
+                                + f"from {package}.fmu_base import", 1)
             text = re.sub(r"\bnms_models\b", package, text)
             script = Path(tmp) / f"{Path(wrapper).stem}_{tag}.py"
             script.write_text(text)
@@ -282,6 +283,20 @@ def _build(out: Path, loader: bool, standalone: bool) -> list[Path]:
                 add_runtime(Path(fmu), runtime)
             built.append(Path(fmu))
     return built
+
+
+# Put before a wrapper's first import of the bundled package. Every FMU of a build bundles the
+# same package; the first one imported in a process is cached in sys.modules with its __path__ in
+# that FMU's unzipped resources. A host that deletes that folder (FMPy's simulate_fmu, after each
+# run) would leave the next FMU's imports of modules not loaded yet pointing at nothing: this
+# FMU's own copy goes first on the package's path, and folders that are gone are dropped.
+SHARED_PACKAGE = """import os as _os
+import sys as _sys
+_own = _os.path.join(_os.path.dirname(_os.path.abspath(__file__)), "{package}")
+if "{package}" in _sys.modules:
+    _sys.modules["{package}"].__path__[:] = [_own] + [p for p in _sys.modules["{package}"].__path__
+                                                     if p != _own and _os.path.isdir(p)]
+"""
 
 
 # -- standalone FMUs: the Python each carries (build --standalone, docs/importing.md) ------------------

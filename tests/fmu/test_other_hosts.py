@@ -145,3 +145,22 @@ def test_without_the_loader_the_fmus_are_plain_pythonfmu_and_still_run_in_python
     monkeypatch.chdir(tmp_path)
     result = fmpy.simulate_fmu(str(vehicle), stop_time=0.2, output_interval=1e-3)
     assert np.isclose(result["X"][-1], 0.2 * 80 / 3.6, rtol=1e-12)
+
+
+ONE_AFTER_ANOTHER = """
+import sys, fmpy
+for model in sys.argv[2:]:
+    result = fmpy.simulate_fmu(f"{sys.argv[1]}/{model}.fmu", stop_time=0.05)
+    print(model, len(result))
+"""
+
+
+def test_fmpy_simulates_each_fmu_after_another_in_one_process(fmu_dir, tmp_path):
+    """FMPy's simulate_fmu deletes each FMU's unzipped folder after its run; the FMUs share one
+    bundled package, first imported from that folder: the next FMU must still load its modules
+    (it failed to instantiate when the steering system came first)."""
+    order = ["SteeringSystem", "SignalSource", "DriverNMS", "VehicleBicycle"]
+    done = subprocess.run([sys.executable, "-c", ONE_AFTER_ANOTHER, str(fmu_dir), *order], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split("\n")[:-1] == [f"{model} 51" for model in order]
